@@ -1,0 +1,171 @@
+"""The program schema: what a saved YAML program may contain.
+
+The schema is the documentation: every field has a docstring, and ``docs/program-format.md``
+is written from these models. Steps are a discriminated union on ``action``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Vector3 = tuple[float, float, float]
+PROGRAM_VERSION = 1
+ACTIONS = ("look", "segment", "generate-grasps", "select-grasp", "place", "move-arm", "gripper")
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, frozen=False)
+
+
+class Landmark(_Model):
+    """An object as it was seen at demonstration time; matched at run time to the most similar segment."""
+
+    dimensions_m: Vector3
+    """Bounding-box size: the vertical extent first, then the two horizontal extents (from a PCA of
+    the points projected on the table), largest first."""
+    color_lab: Vector3
+    """Mean colour in CIELAB (D65): L in [0, 100], a and b roughly in [-128, 127]."""
+    position_m: Vector3 | None = None
+    """Rough position (box centre) in the robot base frame; when given, nearer segments match better."""
+    threshold: float | None = Field(default=None, gt=0)
+    """Largest match distance accepted for this landmark (default: the matcher's, see
+    :mod:`pbd.landmark`)."""
+
+
+class _Step(_Model):
+    id: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    """Name of the step, unique in the program (letters, digits, '-', '_', '.')."""
+    description: str | None = None
+    """What the step is for, in the user's words."""
+
+
+class LookStep(_Step):
+    """Point the head camera at a target and capture an RGB-D point cloud."""
+
+    action: Literal["look"]
+    target: Literal["table"] | Vector3 = "table"
+    """'table' (the scene's table centre) or a point [x, y, z] in the base frame, metres."""
+
+
+class SegmentStep(_Step):
+    """Split the last cloud into objects with a segmenter plugin."""
+
+    action: Literal["segment"]
+    segmenter: str | None = None
+    """Segmenter plugin for this step; default: the program's ``plugins.segmenter``."""
+
+
+class GenerateGraspsStep(_Step):
+    """Sample candidate grasps for one object and rank them."""
+
+    action: Literal["generate-grasps"]
+    object: Landmark
+    """The object to grasp, as seen at demonstration time."""
+    sampler: str | None = None
+    """Grasp-sampler plugin for this step; default: the program's ``plugins.sampler``."""
+    ranker: str | None = None
+    """Grasp-ranker plugin for this step; default: the program's ``plugins.ranker``."""
+
+
+class DemonstratedGrasp(_Model):
+    """A grasp recorded at demonstration time, relative to the object's estimated frame."""
+
+    position_m: Vector3
+    """Grasp point in the object frame."""
+    orientation_xyzw: tuple[float, float, float, float]
+    """gripper_link orientation in the object frame, quaternion (x, y, z, w)."""
+
+
+class SelectGraspStep(_Step):
+    """Choose a grasp from a generate-grasps step's list and execute it (pre-grasp, approach, close, lift)."""
+
+    action: Literal["select-grasp"]
+    grasps: str
+    """Id of the ``generate-grasps`` step whose candidates to choose from."""
+    strategy: Literal["ranked", "demonstrated"] = "ranked"
+    """'ranked': take the ranker's best on the current scene, falling back to the next on failure.
+    'demonstrated': replay the recorded grasp in the object's newly estimated frame (PbD+A)."""
+    max_attempts: int = Field(default=3, ge=1, le=20)
+    """How many ranked candidates to try before the step fails."""
+    demonstrated: DemonstratedGrasp | None = None
+    """The grasp chosen at demonstration time (recorded by the TUI); needed by strategy 'demonstrated'."""
+
+
+class PlaceStep(_Step):
+    """Put the held object down and release it."""
+
+    action: Literal["place"]
+    relative_to: Literal["table", "robot"] | Landmark = "table"
+    """'table': ``position_m`` is [x, y] (or [x, y, dz]) in the base frame on the table surface;
+    'robot': ``position_m`` is the object's resting point [x, y, z] in the base frame;
+    a landmark: the object lands at that object's centre plus ``offset_m``, on top of it when the
+    target lies over it, otherwise on the table."""
+    position_m: tuple[float, float] | Vector3 | None = None
+    """Target for 'table' and 'robot' (required there)."""
+    offset_m: Vector3 = (0.0, 0.0, 0.0)
+    """Offset from the landmark object's box centre (x, y) and extra height (z), metres."""
+    yaw_rad: float | None = None
+    """Turn of the hand about the vertical at release; default: keep the grasp's."""
+
+
+class MoveArmStep(_Step):
+    """Move the gripper to a pose relative to the robot base or to an object landmark (PbD+A)."""
+
+    action: Literal["move-arm"]
+    relative_to: Literal["base"] | Landmark = "base"
+    """'base' or the landmark of an object whose box centre is the origin."""
+    position_m: Vector3
+    """gripper_link position in that frame, metres."""
+    rpy_rad: Vector3 = (0.0, 0.0, 0.0)
+    """gripper_link roll, pitch, yaw (URDF convention, radians); (0, 0, 0) points the fingers forward."""
+
+
+class GripperStep(_Step):
+    """Open or close the gripper (PbD+A)."""
+
+    action: Literal["gripper"]
+    command: Literal["open", "close"]
+    """'open' or 'close'."""
+
+
+Step = Annotated[
+    Union[LookStep, SegmentStep, GenerateGraspsStep, SelectGraspStep, PlaceStep, MoveArmStep, GripperStep],
+    Field(discriminator="action"),
+]
+
+
+class PluginChoice(_Model):
+    """Which plugin of each kind a program uses by default."""
+
+    segmenter: str = "euclidean"
+    """Segmenter plugin name."""
+    sampler: str = "antipodal"
+    """Grasp-sampler plugin name."""
+    ranker: str = "pointwise"
+    """Grasp-ranker plugin name."""
+
+
+class Program(_Model):
+    """A task program: an ordered list of steps and the defaults they run with."""
+
+    version: Literal[1]
+    """Format version; this software reads version 1."""
+    name: str = Field(min_length=1)
+    """Name of the program."""
+    description: str = ""
+    """What the program does."""
+    scene: str | None = None
+    """Simulator scene to run on (a name from ``pbd scenes`` or a path to a scene YAML); a real
+    robot backend ignores it."""
+    plugins: PluginChoice = Field(default_factory=PluginChoice)
+    """Default plugins for the steps."""
+    steps: list[Step] = Field(min_length=1)
+    """The steps, run in order."""
+
+    def step(self, step_id: str):
+        for s in self.steps:
+            if s.id == step_id:
+                return s
+        raise KeyError(step_id)

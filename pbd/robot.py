@@ -1,0 +1,93 @@
+"""The robot protocol: all the interpreter asks of a robot (simulated or real).
+
+A backend implements :class:`Robot`; the interpreter never imports one. Methods raise
+:class:`pbd.errors.RobotError` subclasses for failures the user should hear about.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from pbd.cloud import PointCloud
+from pbd.grasp import Grasp
+
+
+@dataclass(frozen=True)
+class GraspOutcome:
+    """What happened when a grasp was executed."""
+
+    success: bool
+    stage: str
+    """Where it ended: 'done', or the stage that failed: 'ik', 'pregrasp', 'approach', 'close', 'lift', 'hold'."""
+    message: str = ""
+    lift_m: float = 0.0
+    """How far the held object rose above where it rested (0 if nothing is held)."""
+    body: str | None = None
+    """Name of the object held, when the backend knows it."""
+    data: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PlaceOutcome:
+    """What happened when the held object was placed."""
+
+    success: bool
+    stage: str
+    """'done', or the stage that failed: 'ik', 'carry', 'lower', 'release', 'retreat', 'settle'."""
+    message: str = ""
+    error_m: float = float("nan")
+    """Horizontal distance between where the object came to rest and the target."""
+    rest_position_m: np.ndarray | None = None
+    data: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PlaceTarget:
+    """Where the interpreter wants the held object put, and the hand pose that puts it there."""
+
+    object_position_m: np.ndarray
+    """(3,) where the bottom centre of the object's box should come to rest (base frame)."""
+    hand_position_m: np.ndarray
+    """(3,) gripper_link position at release."""
+    hand_rotation: np.ndarray
+    """(3, 3) gripper_link rotation at release."""
+    tolerance_m: float = 0.03
+    """Horizontal distance within which the place counts as a success."""
+
+
+@runtime_checkable
+class Robot(Protocol):
+    """A mobile manipulator with a head camera and a parallel gripper, seen from its base frame."""
+
+    def look(self, target: "str | np.ndarray") -> PointCloud:
+        """Point the head at ``target`` ('table' for the table's centre, or a base-frame point) and
+        capture an organised RGB-D cloud in the base frame."""
+        ...
+
+    def is_reachable(self, position_m: np.ndarray, rotation: np.ndarray) -> bool:
+        """Whether the gripper_link can reach this pose (inverse kinematics within tolerance)."""
+        ...
+
+    def move_arm(self, position_m: np.ndarray, rotation: np.ndarray) -> None:
+        """Move the gripper_link to the pose; raises UnreachableError or MotionError."""
+        ...
+
+    def set_gripper(self, open_: bool) -> None:
+        """Open or close the gripper."""
+        ...
+
+    def execute_grasp(self, grasp: Grasp) -> GraspOutcome:
+        """Pre-grasp, approach, close, lift and hold; return how it went (never raises for a miss)."""
+        ...
+
+    def place(self, target: "PlaceTarget") -> PlaceOutcome:
+        """Carry the held object to ``target.hand_position_m`` (approached from above), lower, release,
+        retreat; success when the object rests within tolerance of ``target.object_position_m``."""
+        ...
+
+    def make_safe(self) -> None:
+        """Bring the robot to a safe state after a failure or a stop: open the gripper, stow the arm."""
+        ...
