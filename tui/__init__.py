@@ -1,0 +1,1 @@
+"""The Textual terminal UI: demonstrate, adapt and re-run programs."""
