@@ -1,0 +1,71 @@
+"""The core's own commands: ``run``, ``validate``, ``plugins`` and ``bench run``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from pbd.errors import PbdError, ProgramValidationError
+
+console = Console(highlight=False)
+
+
+def add_core_commands(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+    from pbd import cli_run
+
+    cli_run.add_parser(commands)
+    cli_run.add_bench_parser(bench)
+
+    p = commands.add_parser("validate", help="check programs without touching a robot")
+    p.add_argument("files", nargs="+", type=Path, metavar="FILE")
+    p.set_defaults(func=validate)
+
+    p = commands.add_parser("plugins", help="list installed plugins by kind")
+    p.set_defaults(func=list_plugins)
+
+    try:
+        from pbd import bench_segment
+    except ImportError:  # lands with the segmentation benchmark
+        return
+    bench_segment.add_parser(bench)
+
+
+def known_plugins() -> dict[str, list[str]]:
+    from pbd.plugins import default_registry
+
+    registry = default_registry()
+    return {kind: registry.names(kind) for kind in ("segmenter", "sampler", "ranker")}
+
+
+def validate(args) -> int:
+    from pbd.loader import load_program
+
+    known = known_plugins()
+    failures = 0
+    for path in args.files:
+        try:
+            program = load_program(path, known_plugins=known)
+        except ProgramValidationError as exc:
+            failures += 1
+            console.print(f"[red]✗[/] {exc}")
+        except PbdError as exc:
+            failures += 1
+            console.print(f"[red]✗[/] {path}: {exc}")
+        else:
+            console.print(f"[green]✓[/] {path}: {program.name!r}, {len(program.steps)} steps")
+    return 0 if failures == 0 else 2
+
+
+def list_plugins(args) -> int:
+    from pbd.plugins import default_registry
+
+    table = Table(title="installed pbd plugins")
+    for col in ("kind", "name", "version", "from"):
+        table.add_column(col)
+    for info in default_registry().infos():
+        table.add_row(info.kind, info.name, info.version, info.source)
+    console.print(table)
+    return 0

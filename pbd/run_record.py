@@ -1,0 +1,81 @@
+"""The run record: an observer that keeps what happened, written as JSON (atomically) after a run."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pbd.events import Notice, RunFinished, RunStarted, StepFailed, StepFinished, StepStarted
+
+
+@dataclass
+class RunRecord:
+    """Steps, timings, the chosen grasps, warnings and the outcome of one run."""
+
+    program: str
+    program_file: str = ""
+    seed: int | None = None
+    scene: str | None = None
+    backend: str = ""
+    plugins: dict[str, str] = field(default_factory=dict)
+    started: str = ""
+    steps: list[dict[str, Any]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    success: bool | None = None
+    reason: str = ""
+    duration_s: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Backend facts, e.g. the simulator's ground-truth object poses."""
+
+    def __call__(self, event) -> None:
+        """Observe one interpreter event."""
+        if isinstance(event, RunStarted):
+            self.plugins = dict(event.plugins)
+            self.started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        elif isinstance(event, StepStarted):
+            self.steps.append({"id": event.step_id, "action": event.action, "status": "running"})
+        elif isinstance(event, StepFinished):
+            self._current(event.step_id).update(
+                status="ok", duration_s=round(event.duration_s, 4), summary=event.summary, details=event.details)
+        elif isinstance(event, StepFailed):
+            self._current(event.step_id).update(
+                status="failed", duration_s=round(event.duration_s, 4), error=str(event.error),
+                error_type=type(event.error).__name__)
+        elif isinstance(event, Notice):
+            self.warnings.append(f"{event.step_id}: {event.message}" if event.step_id else event.message)
+        elif isinstance(event, RunFinished):
+            self.success, self.reason, self.duration_s = event.success, event.reason, round(event.duration_s, 4)
+
+    def _current(self, step_id: str) -> dict[str, Any]:
+        for entry in reversed(self.steps):
+            if entry["id"] == step_id:
+                return entry
+        entry = {"id": step_id}
+        self.steps.append(entry)
+        return entry
+
+    def chosen_grasps(self) -> dict[str, dict]:
+        return {s["id"]: s["details"]["grasp"] for s in self.steps if "grasp" in s.get("details", {})}
+
+    def to_json(self) -> str:
+        data = {k: v for k, v in self.__dict__.items()}
+        data["chosen_grasps"] = self.chosen_grasps()
+        return json.dumps(data, indent=2, default=_jsonable)
+
+    def write(self, path: Path) -> None:
+        from pbd.atomic import atomic_write_text
+
+        atomic_write_text(path, self.to_json() + "\n")
+
+
+def _jsonable(value):
+    import numpy as np
+
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return str(value)

@@ -1,0 +1,66 @@
+"""What a run knows between steps: the last cloud and segmentation, grasp sets, what the hand holds."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pbd.cloud import PointCloud
+from pbd.grasp import Grasp, RankedGrasp
+from pbd.plugin_types import RankingContext
+from pbd.program import Landmark
+from pbd.segment import Segment, Segmentation
+
+
+@dataclass
+class GraspSet:
+    """The ranked candidates a ``generate-grasps`` step produced for one object."""
+
+    step_id: str
+    segment: Segment
+    landmark: Landmark
+    match_distance: float
+    ranked: list[RankedGrasp]
+    """All candidates, best first."""
+    context: RankingContext
+    sampler: str
+    ranker: str
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Held:
+    """The object in the hand: the grasp that took it and where its box bottom was when taken."""
+
+    grasp: Grasp
+    segment: Segment
+    object_bottom_m: np.ndarray
+    """Bottom centre of the object's box (on the table) when grasped, base frame."""
+    grasp_step: str
+
+
+@dataclass
+class RunState:
+    cloud: PointCloud | None = None
+    look_target: object = "table"
+    segmentation: Segmentation | None = None
+    segment_step: str | None = None
+    grasp_sets: dict[str, GraspSet] = field(default_factory=dict)
+    chosen: dict[str, RankedGrasp] = field(default_factory=dict)
+    """Per select-grasp step: the candidate that was executed successfully."""
+    held: Held | None = None
+
+    @property
+    def up(self) -> np.ndarray:
+        """The table's upward normal (base +z when no table was found)."""
+        if self.segmentation is not None and self.segmentation.table_plane is not None:
+            return np.asarray(self.segmentation.table_plane[:3], dtype=float)
+        return np.array([0.0, 0.0, 1.0])
+
+    def table_height_m(self, xy: np.ndarray) -> float | None:
+        """Height of the table plane below the point ``xy``, if a table was found."""
+        if self.segmentation is None or self.segmentation.table_plane is None:
+            return None
+        a, b, c, d = self.segmentation.table_plane
+        return float(-(a * xy[0] + b * xy[1] + d) / c)
