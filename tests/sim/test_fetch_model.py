@@ -17,7 +17,6 @@ pytestmark = pytest.mark.sim
 
 @pytest.fixture(scope="module")
 def urdf(tmp_path_factory):
-
     old = os.environ.get("PBD_CACHE_DIR")
     os.environ["PBD_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
     try:
