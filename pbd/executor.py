@@ -182,7 +182,12 @@ class StepExecutor:
         return grasp_set
 
     # -- grasping ---------------------------------------------------------------------------------
-    def select_grasp(self, step: SelectGraspStep, grasp_step: GenerateGraspsStep | None = None):
+    def select_grasp(self, step: SelectGraspStep, grasp_step: GenerateGraspsStep | None = None,
+                     choice: int | None = None):
+        """Execute a grasp from ``step.grasps``'s candidates: ``choice`` (an index into the ranked list,
+        as a demonstrating user picks it; recorded as a preference), the chooser's pick, the
+        demonstrated grasp, or the ranked ones in order with fallback. ``grasp_step`` lets a failed
+        attempt perceive again before the next try."""
         grasp_set = self.state.grasp_sets.get(step.grasps)
         if grasp_set is None:
             raise StepFailed(step.id, step.action, f"step {step.grasps!r} has not produced grasps in this run")
@@ -190,10 +195,10 @@ class StepExecutor:
             raise StepFailed(step.id, step.action, "the hand already holds an object; place it first")
         if step.strategy == "demonstrated":
             return self._select_demonstrated(step, grasp_set)
-        if self.chooser is not None:
+        if choice is None and self.chooser is not None:
             choice = self.chooser(grasp_set)
-            if choice is not None:
-                return self._select_chosen(step, grasp_set, choice)
+        if choice is not None:
+            return self._select_chosen(step, grasp_set, choice)
         return self._select_ranked(step, grasp_set, grasp_step)
 
     def _feasible(self, step: SelectGraspStep, grasp_set: GraspSet, grasp: Grasp) -> str:
