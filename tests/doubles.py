@@ -1,0 +1,142 @@
+"""Test doubles shared by the core tests: a scripted robot and plugin doubles. Named as doubles;
+the product path never uses them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pbd.cloud import CameraInfo, PointCloud
+from pbd.geometry import matrix_from_rpy
+from pbd.grasp import Grasp
+from pbd.plugin_types import Ranking
+from pbd.plugins import PluginRegistry, hookimpl, make_manager
+from pbd.robot import GraspOutcome, PlaceOutcome
+from pbd.segment import Segment, Segmentation
+
+TABLE_Z = 0.75
+BOX_CENTER = np.array([0.7, 0.0, TABLE_Z + 0.06])
+BOX_SIZE = np.array([0.05, 0.05, 0.12])
+RED = (200, 30, 30)
+
+
+def table_and_box_cloud(box_center=BOX_CENTER, width=64, height=48) -> PointCloud:
+    """An organised cloud: a grey table grid with a red box standing on it (labels as the simulator's)."""
+    xs = np.linspace(0.45, 1.05, width)
+    ys = np.linspace(-0.3, 0.3, height)
+    gx, gy = np.meshgrid(xs, ys)
+    xyz = np.stack([gx, gy, np.full_like(gx, TABLE_Z)], axis=-1).astype(np.float32)
+    rgb = np.full((height, width, 3), 150, dtype=np.uint8)
+    labels = np.ones((height, width), dtype=np.int32)
+    inside = (np.abs(gx - box_center[0]) <= BOX_SIZE[0] / 2) & (np.abs(gy - box_center[1]) <= BOX_SIZE[1] / 2)
+    xyz[inside, 2] = box_center[2] + BOX_SIZE[2] / 2
+    rgb[inside] = RED
+    labels[inside] = 20
+    camera = CameraInfo(width, height, 50.0, 50.0, width / 2, height / 2, np.eye(4))
+    return PointCloud(xyz, rgb, labels=labels, camera=camera)
+
+
+class RobotDouble:
+    """A scripted robot: looks return a fixed cloud; grasp outcomes come from a list."""
+
+    def __init__(self, grasp_results=(True,), place_ok=True, reachable=True, cloud=None):
+        self.grasp_results = list(grasp_results)
+        self.place_ok = place_ok
+        self.reachable = reachable
+        self.cloud = cloud or table_and_box_cloud()
+        self.calls: list[str] = []
+
+    def look(self, target):
+        self.calls.append("look")
+        return self.cloud
+
+    def is_reachable(self, position_m, rotation):
+        return self.reachable(position_m) if callable(self.reachable) else self.reachable
+
+    def move_arm(self, position_m, rotation):
+        self.calls.append("move_arm")
+
+    def set_gripper(self, open_):
+        self.calls.append("open" if open_ else "close")
+
+    def execute_grasp(self, grasp):
+        self.calls.append("execute_grasp")
+        ok = self.grasp_results.pop(0) if self.grasp_results else False
+        return GraspOutcome(ok, "done" if ok else "lift", "" if ok else "object slipped", 0.1 if ok else 0.0)
+
+    def place(self, target):
+        self.calls.append("place")
+        return PlaceOutcome(self.place_ok, "done" if self.place_ok else "settle", "", 0.01)
+
+    def make_safe(self):
+        self.calls.append("make_safe")
+
+
+class SegmenterDouble:
+    """Splits the cloud by its labels (objects: label >= 20)."""
+
+    name, version = "seg-double", "0"
+
+    def segment(self, cloud):
+        labels = cloud.labels.reshape(-1)
+        segs = [Segment.from_indices(i + 1, cloud, np.flatnonzero(labels // 10 == k))
+                for i, k in enumerate(sorted(set((labels[labels >= 20] // 10).tolist())))]
+        return Segmentation(segs, np.array([0.0, 0.0, 1.0, -TABLE_Z]), np.flatnonzero(labels == 1))
+
+
+class FailingSegmenterDouble:
+    name, version = "broken", "0"
+
+    def segment(self, cloud):
+        raise RuntimeError("depth image is empty")
+
+
+class SamplerDouble:
+    """Three top-down grasps over the object's centre, turned 0, 45 and 90 degrees."""
+
+    name, version = "sampler-double", "0"
+
+    def sample(self, cloud, segmentation, segment, gripper):
+        top = segment.center_m + np.array([0, 0, 0.03])
+        return [Grasp(top, matrix_from_rpy(0, np.pi / 2, yaw)) for yaw in (0.0, np.pi / 4, np.pi / 2)]
+
+
+class RankerDouble:
+    """Ranks candidates in a fixed order: 2, 0, 1."""
+
+    name, version = "ranker-double", "0"
+
+    def rank(self, context):
+        order = [2, 0, 1][: len(context.candidates)]
+        scores = np.zeros(len(context.candidates))
+        for r, i in enumerate(order):
+            scores[i] = 1.0 - 0.1 * r
+        return Ranking(order, scores, ["ranker double used"])
+
+
+class SelectionSpy:
+    """Records pbd_grasp_selected calls."""
+
+    def __init__(self):
+        self.records = []
+
+    @hookimpl
+    def pbd_grasp_selected(self, record):
+        self.records.append(record)
+
+
+class DoublesPlugin:
+    @hookimpl
+    def pbd_segmenters(self):
+        return [SegmenterDouble(), FailingSegmenterDouble()]
+
+    @hookimpl
+    def pbd_grasp_samplers(self):
+        return [SamplerDouble()]
+
+    @hookimpl
+    def pbd_grasp_rankers(self):
+        return [RankerDouble()]
+
+
+def registry_of_doubles(*extra) -> PluginRegistry:
+    return PluginRegistry(make_manager([DoublesPlugin(), *extra], load_entry_points=False))
