@@ -26,7 +26,5 @@ def test_hook_has_docstring_and_guide_section(hook):
 
 @pytest.mark.parametrize("hook", HOOKS)
 def test_hook_is_exercised_by_a_test(hook):
-    tests = "".join(p.read_text() for p in (ROOT / "tests").rglob("test_*.py") if p.name != "test_hook_docs.py")
-    implemented = "".join(p.read_text() for p in list((ROOT / "plugins").rglob("*.py")) + list((ROOT / "sim").rglob("*.py"))
-                          + list((ROOT / "tests").rglob("doubles.py")))
-    assert hook in tests or hook in implemented, f"no test or plugin mentions {hook}"
+    tests = "".join(p.read_text() for p in (ROOT / "tests").rglob("*.py") if p.name != "test_hook_docs.py")
+    assert hook in tests, f"no test (or test double) exercises {hook}"
