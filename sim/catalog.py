@@ -37,6 +37,8 @@ class ObjectKind:
     """Path relative to pybullet_data, for shape 'urdf'."""
     scale: float = 1.0
     """Global scaling applied to the URDF."""
+    footprint_m: tuple[float, float] = ()
+    """For URDF kinds: the (x, y) extent of the upright mesh at yaw 0 (boxes and cylinders derive it)."""
     upright_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Rotation (roll, pitch, yaw in rad) that stands the mesh upright before the scene's yaw."""
     static: bool = False
@@ -44,6 +46,23 @@ class ObjectKind:
     graspable: bool = True
     """Whether the Fetch's gripper (at most about 0.09 m open) can close on it."""
     description: str = ""
+
+    @property
+    def footprint_radius_m(self) -> float:
+        """Radius of a circle around the bottom centre that covers the object at any yaw."""
+        if self.shape == "box":
+            return 0.5 * float(np.hypot(self.size_m[0], self.size_m[1]))
+        if self.shape == "cylinder":
+            return float(self.size_m[0])
+        return 0.5 * float(np.hypot(*self.footprint_m))
+
+    @property
+    def height_m(self) -> float:
+        if self.shape == "box":
+            return float(self.size_m[2])
+        if self.shape == "cylinder":
+            return float(self.size_m[1])
+        return float("nan")
 
     def with_overrides(
         self,
@@ -83,14 +102,15 @@ CATALOG: dict[str, ObjectKind] = {
                    description="a drinks can, 6.6 cm across, 12 cm tall"),
         ObjectKind("bottle", "cylinder", (0.03, 0.2), 0.25, (0.2, 0.5, 0.9, 1.0),
                    description="a slim bottle, 6 cm across, 20 cm tall"),
-        ObjectKind("mug", "urdf", mass_kg=0.25, rgba=None, urdf="objects/mug.urdf",
+        ObjectKind("mug", "urdf", mass_kg=0.25, rgba=None, urdf="objects/mug.urdf", footprint_m=(0.088, 0.128),
                    description="pybullet_data's mug (red)"),
-        ObjectKind("duck", "urdf", mass_kg=0.1, rgba=None, urdf="duck_vhacd.urdf", scale=0.8,
+        ObjectKind("duck", "urdf", mass_kg=0.1, rgba=None, urdf="duck_vhacd.urdf", scale=0.8, footprint_m=(0.074, 0.054),
                    upright_rpy=(1.5708, 0.0, 0.0),
                    description="pybullet_data's rubber duck"),
-        ObjectKind("lego", "urdf", mass_kg=0.05, rgba=None, urdf="lego/lego.urdf", scale=1.5,
+        ObjectKind("lego", "urdf", mass_kg=0.05, rgba=None, urdf="lego/lego.urdf", scale=1.5, footprint_m=(0.05, 0.05),
                    description="pybullet_data's lego brick, enlarged 1.5 x"),
         ObjectKind("tray", "urdf", mass_kg=0.0, rgba=None, urdf="tray/traybox.urdf", scale=0.5, static=True,
+                   footprint_m=(0.302, 0.302),
                    graspable=False, description="pybullet_data's tray, 30 x 30 cm (a fixture)"),
     )
 }

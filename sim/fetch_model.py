@@ -13,10 +13,11 @@ from __future__ import annotations
 import copy
 import hashlib
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 from importlib import resources
 from pathlib import Path
+
+from pbd.atomic import atomic_write_text
 
 ARM_JOINTS: tuple[str, ...] = (
     "shoulder_pan_joint",
@@ -79,7 +80,8 @@ def fetch_urdf_path() -> Path:
     if out.exists():
         return out
     text = build_urdf(sources[0].read_text(), sources[1].read_text(), pkg)
-    _write_atomic(out, text)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out, text)
     return out
 
 
@@ -166,15 +168,3 @@ def _add_tiny_inertial(link: ET.Element) -> None:
     ET.SubElement(inertial, "origin", rpy="0 0 0", xyz="0 0 0")
     ET.SubElement(inertial, "mass", value="0.01")
     ET.SubElement(inertial, "inertia", ixx="1e-6", ixy="0", ixz="0", iyy="1e-6", iyz="0", izz="1e-6")
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

@@ -116,6 +116,8 @@ class SimWorld:
         self._hold: dict[str, float] = {}
         self.objects: list[SimObject] = []
         self.table: Table | None = None
+        self.scene = None
+        """The :class:`sim.scene.Scene` that :func:`sim.scene.build_scene` built here, if any."""
         for link in FINGER_LINKS:
             p.changeDynamics(self.robot, self.link_index(link), lateralFriction=catalog.LATERAL_FRICTION,
                              spinningFriction=catalog.SPINNING_FRICTION, rollingFriction=catalog.ROLLING_FRICTION,
@@ -266,6 +268,7 @@ class SimWorld:
         for o in self.objects:
             p.removeBody(o.body, physicsClientId=self.client)
         self.objects = []
+        self.scene = None
 
     # ----- time and state -----
     def step(self, n: int = 1) -> None:

@@ -1,0 +1,294 @@
+"""Scenes: a table and the objects on it, described in YAML, perturbed reproducibly, built in a world.
+
+A scene file is validated by the pydantic models below (their field docstrings are the format's
+reference; docs/simulator.md shows a complete file). Bundled scenes live in ``sim/scenes/``;
+:func:`load_scene` takes a bundled name or a path. :func:`perturb` moves and turns the objects and
+adds distractors, the same way for the same seed. :func:`build_scene` puts a scene into a
+:class:`~sim.world.SimWorld`.
+"""
+
+from __future__ import annotations
+
+import math
+from importlib import resources
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from pbd.errors import SceneError
+from sim import catalog
+from sim.ground_truth import ObjectPose, ground_truth_pose, scene_summary
+from sim.world import SimWorld
+
+__all__ = [
+    "Scene", "TableSpec", "ObjectSpec", "Perturbation", "Zone", "load_scene", "parse_scene", "scene_names",
+    "perturb", "build_scene", "ObjectPose", "ground_truth_pose", "scene_summary",
+]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True)
+
+
+class TableSpec(_Model):
+    """The table in front of the robot."""
+
+    size_m: tuple[float, float] = (0.6, 1.0)
+    """Top depth along x (away from the robot) and width along y, in metres."""
+    height_m: float = Field(0.73, gt=0.3, lt=1.2)
+    """Height of the top surface above the floor."""
+    centre_m: tuple[float, float] = (0.75, 0.0)
+    """(x, y) of the top's centre in the robot base frame; the robot faces +x."""
+    rgba: tuple[float, float, float, float] = (0.55, 0.42, 0.3, 1.0)
+    """Colour of the top, each channel 0 to 1."""
+
+    @property
+    def near_edge_m(self) -> float:
+        return self.centre_m[0] - self.size_m[0] / 2
+
+
+class ObjectSpec(_Model):
+    """One object on the table."""
+
+    name: str
+    """Unique name in the scene; run records and ground truth use it."""
+    kind: str
+    """Catalog kind: box, block, carton, can, bottle, mug, duck, lego, tray."""
+    position_m: tuple[float, float]
+    """(x, y) of the bottom centre in the robot base frame; the object rests on the table top."""
+    yaw_deg: float = 0.0
+    """Turn about the vertical axis, in degrees."""
+    rgba: tuple[float, ...] | None = None
+    """Colour as [r, g, b] or [r, g, b, a], each 0 to 1; default: the catalog's."""
+    size_m: tuple[float, ...] | None = None
+    """Boxes: [x, y, z]; cylinders: [radius, height]; default: the catalog's."""
+    mass_kg: float | None = Field(None, gt=0)
+    """Mass; default: the catalog's."""
+    perturb: bool = True
+    """Whether perturbation moves and turns this object (false for fixtures)."""
+    distractor: bool = False
+    """Set on the objects perturbation adds; leave false in scene files."""
+
+    def resolved_kind(self) -> catalog.ObjectKind:
+        return catalog.get_kind(self.kind).with_overrides(size_m=self.size_m, rgba=self.rgba, mass_kg=self.mass_kg)
+
+
+class Zone(_Model):
+    """A disc on the table kept free of distractors (for example where things are placed)."""
+
+    centre_m: tuple[float, float]
+    """(x, y) in the robot base frame."""
+    radius_m: float = Field(gt=0)
+
+
+class Perturbation(_Model):
+    """How :func:`perturb` changes the scene for a seed."""
+
+    position_jitter_m: float = Field(0.04, ge=0)
+    """Each perturbable object moves by up to this much in x and in y (uniform)."""
+    yaw_jitter_deg: float = Field(30.0, ge=0)
+    """Each perturbable object turns by up to this much either way (uniform)."""
+    distractors: tuple[int, int] = (1, 3)
+    """Fewest and most distractor objects added."""
+    distractor_kinds: list[str] = ["block", "can", "lego", "duck", "carton"]
+    """Catalog kinds distractors are drawn from."""
+    clearance_m: float = Field(0.03, ge=0)
+    """Smallest gap between the footprint circles of any two objects."""
+    region_x_m: tuple[float, float] = (0.5, 0.9)
+    """x range (base frame) where distractors may stand."""
+    region_y_m: tuple[float, float] = (-0.35, 0.35)
+    """y range (base frame) where distractors may stand."""
+    max_reach_m: float = Field(0.9, gt=0)
+    """Distractors stand within this horizontal distance of the robot's base axis."""
+    keep_clear: list[Zone] = []
+    """Discs kept free of distractors."""
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "Perturbation":
+        lo, hi = self.distractors
+        if not 0 <= lo <= hi:
+            raise ValueError(f"distractors must be [fewest, most] with 0 <= fewest <= most, got {[lo, hi]}")
+        return self
+
+
+class Scene(_Model):
+    """A table scene."""
+
+    version: Literal[1] = 1
+    """Format version."""
+    name: str
+    """Scene name (bundled scenes: the file name without .yaml)."""
+    description: str = ""
+    """One line on what the scene is for."""
+    table: TableSpec = TableSpec()
+    """The table."""
+    objects: list[ObjectSpec] = []
+    """Objects in scene order: the k-th (1-based) gets segmentation label 10 * (k + 1)."""
+    perturbation: Perturbation = Perturbation()
+    """How seeded runs change the scene."""
+    seed: int | None = None
+    """The seed :func:`perturb` used; None for a scene as written."""
+
+
+def scenes_dir() -> Path:
+    return Path(str(resources.files("sim.scenes")))
+
+
+def scene_names() -> list[str]:
+    """Names of the bundled scenes."""
+    return sorted(p.stem for p in scenes_dir().glob("*.yaml"))
+
+
+def load_scene(name_or_path: "str | Path") -> Scene:
+    """A bundled scene by name, or a scene file by path; SceneError if missing or invalid."""
+    text_name = str(name_or_path)
+    path = Path(text_name)
+    if not (path.suffix in (".yaml", ".yml") or path.exists()):
+        path = scenes_dir() / f"{text_name}.yaml"
+        if not path.exists():
+            raise SceneError(text_name, "no such scene", choices=scene_names())
+    elif not path.exists():
+        raise SceneError(text_name, "scene file not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise SceneError(text_name, f"not valid YAML: {exc}") from None
+    return parse_scene(data, text_name)
+
+
+def parse_scene(data: object, source: str = "<scene>") -> Scene:
+    """Validate a scene from plain data; SceneError naming the bad field and the valid choices."""
+    if not isinstance(data, dict):
+        raise SceneError(source, "a scene file must be a mapping with at least 'name'")
+    try:
+        scene = Scene.model_validate(data)
+    except ValidationError as exc:
+        raise _scene_error(source, exc) from None
+    _check(scene, source)
+    return scene
+
+
+def _scene_error(source: str, exc: ValidationError) -> SceneError:
+    # a misspelt key shows up as "extra" plus "missing": report the misspelling, with the valid keys
+    err = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")[0]
+    where = ".".join(str(v) for v in err["loc"])
+    choices: list[str] = []
+    if err["type"] == "extra_forbidden":
+        model: type[BaseModel] = Scene
+        for part in err["loc"][:-1]:
+            if isinstance(part, int):
+                continue
+            ann = model.model_fields[part].annotation
+            inner = getattr(ann, "__args__", (ann,))[0]
+            if isinstance(inner, type) and issubclass(inner, BaseModel):
+                model = inner
+        choices = list(model.model_fields)
+    more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+    return SceneError(source, f"{where}: {err['msg']}{more}", choices=choices)
+
+
+def _check(scene: Scene, source: str) -> None:
+    names = set()
+    for obj in scene.objects:
+        if obj.name in names:
+            raise SceneError(source, f"object name {obj.name!r} is used twice")
+        names.add(obj.name)
+        if obj.kind not in catalog.CATALOG:
+            raise SceneError(source, f"object {obj.name!r}: unknown kind {obj.kind!r}", choices=catalog.kind_names())
+        try:
+            obj.resolved_kind()
+        except SceneError as exc:
+            raise SceneError(source, f"object {obj.name!r}: {exc.detail}") from None
+    for kind in scene.perturbation.distractor_kinds:
+        if kind not in catalog.CATALOG:
+            raise SceneError(source, f"perturbation: unknown distractor kind {kind!r}", choices=catalog.kind_names())
+
+
+DISTRACTOR_COLOURS: tuple[tuple[float, float, float], ...] = (
+    (0.95, 0.85, 0.1), (0.1, 0.35, 0.9), (0.6, 0.2, 0.75), (0.95, 0.5, 0.1),
+    (0.1, 0.75, 0.75), (0.9, 0.9, 0.9), (0.15, 0.15, 0.15), (0.5, 0.3, 0.15),
+)
+"""Colours distractors are painted; those close to a scene object's colour are skipped."""
+
+
+def perturb(scene: Scene, seed: int | None) -> Scene:
+    """A changed copy of ``scene``: objects jittered and turned, distractors added; None: unchanged.
+
+    The same scene and seed always give the same result. Objects keep out of each other's footprint
+    (plus ``clearance_m``); distractors also keep out of ``keep_clear`` discs and stay reachable.
+    """
+    if seed is None:
+        return scene.model_copy(deep=True)
+    rng = np.random.default_rng(seed)
+    pert = scene.perturbation
+    placed: list[tuple[float, float, float]] = []  # (x, y, footprint radius)
+    objects: list[ObjectSpec] = []
+    for obj in scene.objects:
+        radius = obj.resolved_kind().footprint_radius_m
+        new = obj
+        if obj.perturb:
+            for _ in range(50):
+                dx, dy = rng.uniform(-pert.position_jitter_m, pert.position_jitter_m, size=2)
+                yaw = obj.yaw_deg + rng.uniform(-pert.yaw_jitter_deg, pert.yaw_jitter_deg)
+                xy = (obj.position_m[0] + dx, obj.position_m[1] + dy)
+                if _on_table(scene, xy, radius) and _free(placed, xy, radius, pert.clearance_m):
+                    new = obj.model_copy(update={"position_m": _round(xy), "yaw_deg": round(float(yaw), 2)})
+                    break
+        placed.append((*new.position_m, radius))
+        objects.append(new)
+    used = [o.resolved_kind().rgba for o in objects if o.resolved_kind().rgba is not None]
+    colours = [c for c in DISTRACTOR_COLOURS if all(_colour_distance(c, u[:3]) > 0.35 for u in used)]
+    n = int(rng.integers(pert.distractors[0], pert.distractors[1] + 1))
+    for i in range(n):
+        kind = catalog.get_kind(pert.distractor_kinds[int(rng.integers(len(pert.distractor_kinds)))])
+        colour = colours[int(rng.integers(len(colours)))] if colours and kind.shape != "urdf" else None
+        radius = kind.footprint_radius_m
+        for _ in range(100):
+            xy = (rng.uniform(*pert.region_x_m), rng.uniform(*pert.region_y_m))
+            yaw = rng.uniform(-180.0, 180.0)
+            if (
+                math.hypot(*xy) <= pert.max_reach_m
+                and _on_table(scene, xy, radius)
+                and _free(placed, xy, radius, pert.clearance_m)
+                and all(math.dist(xy, z.centre_m) > z.radius_m + radius for z in pert.keep_clear)
+            ):
+                objects.append(ObjectSpec(
+                    name=f"distractor-{i + 1}", kind=kind.name, position_m=_round(xy), yaw_deg=round(float(yaw), 2),
+                    rgba=colour, distractor=True,
+                ))
+                placed.append((*xy, radius))
+                break
+    return scene.model_copy(update={"objects": objects, "seed": seed}, deep=True)
+
+
+def _round(xy) -> tuple[float, float]:
+    return (round(float(xy[0]), 4), round(float(xy[1]), 4))
+
+
+def _on_table(scene: Scene, xy, radius: float, margin_m: float = 0.02) -> bool:
+    t = scene.table
+    return all(
+        abs(xy[i] - t.centre_m[i]) + radius + margin_m <= t.size_m[i] / 2 for i in (0, 1)
+    )
+
+
+def _free(placed, xy, radius: float, clearance: float) -> bool:
+    return all(math.dist(xy, (x, y)) >= radius + r + clearance for x, y, r in placed)
+
+
+def _colour_distance(a, b) -> float:
+    return float(np.linalg.norm(np.subtract(a, b)))
+
+
+def build_scene(world: SimWorld, scene: Scene, settle_s: float = 0.5) -> None:
+    """Add the scene's table and objects (in scene order) to ``world`` and let them settle."""
+    t = scene.table
+    world.add_table(size_m=t.size_m, height_m=t.height_m, centre_m=t.centre_m, rgba=t.rgba)
+    for obj in scene.objects:
+        world.add_object(obj.name, obj.resolved_kind(), obj.position_m, math.radians(obj.yaw_deg))
+    world.scene = scene
+    if settle_s > 0:
+        world.settle(settle_s)

@@ -1,0 +1,1 @@
+"""Bundled scene files (YAML); see sim/scene.py for the format."""
