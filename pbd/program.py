@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
 
 Vector3 = tuple[float, float, float]
 PROGRAM_VERSION = 1
@@ -17,6 +17,31 @@ ACTIONS = ("look", "segment", "generate-grasps", "select-grasp", "place", "move-
 
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, frozen=False)
+
+    _key_order: tuple[str, ...] | None = PrivateAttr(default=None)
+    """The keys in the order the user wrote them in the file this model was loaded from (None: built
+    in code). :func:`pbd.loader.dump_program` writes keys in this order, new keys after in schema order.
+    Copies (``model_copy``) keep it."""
+    _flow_style: bool = PrivateAttr(default=False)
+    """Whether the file wrote this mapping in flow style (``{a: 1, b: 2}``); saving keeps the style."""
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when all fields are equal; the remembered file layout (key order, style) does not count."""
+        if not isinstance(other, BaseModel):
+            return NotImplemented
+        return type(self) is type(other) and all(
+            getattr(self, name) == getattr(other, name) for name in type(self).model_fields
+        )
+
+    __hash__ = None  # mutable models are not hashable (as pydantic's own __eq__ implies)
+
+    @classmethod
+    def schema_key_order(cls) -> list[str]:
+        """Field names in the order a model built in code is written: schema order, but a step's
+        ``id`` and ``action`` first."""
+        names = list(cls.model_fields)
+        head = [n for n in ("id", "action") if n in names]
+        return head + [n for n in names if n not in head]
 
 
 class Landmark(_Model):

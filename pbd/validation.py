@@ -1,0 +1,195 @@
+"""Checks of a program's meaning, after its shape has validated: what pydantic cannot see alone.
+
+:func:`check_program` looks at the steps as a whole: unique ids, references between steps, the
+order steps must come in (a cloud before segmenting, a held object before placing), fields that one
+choice makes necessary, and plugin names against the installed ones. It returns every problem it
+finds, located through a :class:`pbd.source_map.SourceMap` when the program came from a file.
+
+The checks read fields with ``getattr`` and check types, because the loader also runs them on a
+partly valid program (the steps that failed their schema stand in with whatever fields were valid),
+so that a user sees all errors at once.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Sequence
+
+from pbd.errors import ProgramError
+from pbd.program import Landmark, Program
+from pbd.source_map import Path, SourceMap
+
+INVALID: Any = type("Invalid", (), {"__repr__": lambda self: "<invalid>"})()
+"""Stands in for a field value that failed the schema (already reported); the checks skip it."""
+
+_PLUGIN_FIELDS = {"segment": ("segmenter",), "generate-grasps": ("sampler", "ranker")}
+"""Per-step plugin overrides, by action; the field name is the plugin kind."""
+
+
+class _Checker:
+    def __init__(
+        self,
+        program: Program,
+        positions: SourceMap | None,
+        known: Mapping[str, Sequence[str]] | None,
+        complete: bool,
+    ):
+        self.program = program
+        self.complete = complete
+        self.positions = positions or SourceMap(file="<program>")
+        self.known = known
+        self.errors: list[ProgramError] = []
+
+    def report(self, path: Path, problem: str, *, at: str = "value", step: Any = None, **fields: Any) -> None:
+        step_id = _text(getattr(step, "id", None))
+        self.errors.append(self.positions.error(path, problem, at=at, step_id=step_id, **fields))
+
+    def run(self) -> list[ProgramError]:
+        self.check_plugins()
+        first_index: dict[str, int] = {}
+        held_by: str | None = None  # id of the select-grasp whose object the hand holds
+        released_by: str | None = None
+        seen: set[str] = set()  # actions so far
+        for i, step in enumerate(self.program.steps):
+            here = ("steps", i)
+            action = getattr(step, "action", None)
+            step_id = _text(getattr(step, "id", None))
+            if step_id is not None:
+                if step_id in first_index:
+                    first = self.positions.value(("steps", first_index[step_id], "id"))
+                    where = f" (first used at line {first[0]})" if first else ""
+                    self.report(here + ("id",), f"duplicate step id{where}", step=step, value=step_id)
+                else:
+                    first_index[step_id] = i
+            order = self.complete  # step-order checks need every step
+            if order and action == "segment" and "look" not in seen:
+                self.report(here, "segment with no earlier look step: there is no cloud to segment", step=step)
+            if order and action == "generate-grasps" and "segment" not in seen:
+                self.report(here, "generate-grasps with no earlier segment step: no objects to grasp", step=step)
+            if action in ("place", "move-arm") and isinstance(getattr(step, "relative_to", None), Landmark):
+                if order and "segment" not in seen:
+                    self.report(
+                        here + ("relative_to",),
+                        f"{action} relative to a landmark with no earlier segment step: no objects to match",
+                        step=step,
+                    )
+            if action == "select-grasp":
+                self.check_grasps_reference(i, step)
+                self.check_strategy(i, step)
+                held_by, released_by = step_id or "?", None
+            elif action == "place":
+                self.check_place_target(i, step)
+                if order and held_by is None:
+                    if released_by is None:
+                        problem = "place with no earlier select-grasp: the robot would hold nothing"
+                    else:
+                        problem = f"place after step {released_by!r} released the object: the robot would hold nothing"
+                    self.report(here, problem, step=step)
+                held_by, released_by = None, step_id or "?"
+            elif action == "gripper" and getattr(step, "command", None) == "open" and held_by is not None:
+                held_by, released_by = None, step_id or "?"
+            for kind in _PLUGIN_FIELDS.get(action, ()):
+                self.check_plugin_name(kind, getattr(step, kind, None), here + (kind,), step)
+            if isinstance(action, str):
+                seen.add(action)
+        return self.errors
+
+    def check_grasps_reference(self, i: int, step: Any) -> None:
+        ref = getattr(step, "grasps", None)
+        if not isinstance(ref, str):
+            return  # missing or mistyped: the schema reported it
+        earlier = [s for s in self.program.steps[:i] if getattr(s, "action", None) == "generate-grasps"]
+        choices = [s.id for s in earlier if _text(getattr(s, "id", None))]
+        if ref in choices:
+            return
+        target = next((s for s in self.program.steps if _text(getattr(s, "id", None)) == ref), None)
+        if target is None and not self.complete:
+            return  # it may be one of the steps that could not be read
+        if target is None:
+            problem = "'grasps' names no step of this program"
+        elif getattr(target, "action", None) != "generate-grasps":
+            problem = f"'grasps' must name a generate-grasps step, and {ref!r} is a {target.action} step"
+        else:
+            problem = f"'grasps' must name an earlier generate-grasps step, and {ref!r} comes later"
+        if not choices:
+            problem += "; there is no generate-grasps step before this one"
+        self.report(("steps", i, "grasps"), problem, step=step, value=ref, choices=choices)
+
+    def check_strategy(self, i: int, step: Any) -> None:
+        if getattr(step, "strategy", None) == "demonstrated" and getattr(step, "demonstrated", None) is None:
+            self.report(
+                ("steps", i, "strategy"),
+                "strategy 'demonstrated' needs the recorded grasp in 'demonstrated' (demonstrate it in the TUI)",
+                step=step,
+                value="demonstrated",
+            )
+
+    def check_place_target(self, i: int, step: Any) -> None:
+        relative_to = getattr(step, "relative_to", None)
+        if relative_to not in ("table", "robot"):
+            return
+        position = getattr(step, "position_m", None)
+        here = ("steps", i)
+        if position is None:
+            need = "[x, y] or [x, y, dz]" if relative_to == "table" else "[x, y, z]"
+            self.report(
+                here + ("relative_to",),
+                f"place relative to {relative_to!r} needs 'position_m' ({need}, metres)",
+                step=step,
+            )
+        elif relative_to == "robot" and isinstance(position, (tuple, list)) and len(position) != 3:
+            self.report(
+                here + ("position_m",),
+                "place relative to 'robot' needs 'position_m' as [x, y, z] (metres)",
+                step=step,
+                value=list(position),
+            )
+
+    def check_plugins(self) -> None:
+        """Plugin names in ``plugins``; a default the program does not spell out only when a step uses it."""
+        plugins = getattr(self.program, "plugins", None)
+        if plugins is None:
+            return
+        explicit = plugins.model_fields_set if "plugins" in self.program.model_fields_set else set()
+        for kind in ("segmenter", "sampler", "ranker"):
+            name = getattr(plugins, kind, None)
+            if kind in explicit:
+                self.check_plugin_name(kind, name, ("plugins", kind), None)
+                continue
+            for i, step in enumerate(self.program.steps):
+                if kind in _PLUGIN_FIELDS.get(getattr(step, "action", None), ()) and getattr(step, kind, None) is None:
+                    self.check_plugin_name(kind, name, ("steps", i), step, default=True)
+                    break
+
+    def check_plugin_name(self, kind: str, name: Any, path: Path, step: Any, default: bool = False) -> None:
+        if self.known is None or kind not in self.known or not isinstance(name, str):
+            return
+        installed = sorted(self.known[kind])
+        if name in installed:
+            return
+        if default:
+            problem = f"uses the default {kind} plugin, which is not installed; choose one in 'plugins' or on the step"
+        else:
+            problem = f"unknown {kind} plugin"
+        self.report(path, problem, step=step, value=name, choices=installed)
+
+
+def _text(value: Any) -> str | None:
+    return value if isinstance(value, str) and value else None
+
+
+def check_program(
+    program: Program,
+    positions: SourceMap | None = None,
+    known_plugins: Mapping[str, Sequence[str]] | None = None,
+    *,
+    complete: bool = True,
+) -> list[ProgramError]:
+    """Every meaning problem of ``program``, in step order.
+
+    ``positions`` locates the problems in the file (without it they carry no line); ``known_plugins``
+    maps a plugin kind ('segmenter', 'sampler', 'ranker') to the installed names, and plugin names
+    are checked only for the kinds it lists. ``complete=False`` says that steps are missing (the
+    loader's stand-in for a program with steps it could not read): checks that depend on every step
+    being there (step order, references to a missing id) are skipped then.
+    """
+    return _Checker(program, positions, known_plugins, complete).run()
