@@ -1,1 +1,48 @@
-"""The ``pairwise`` grasp ranker: preferences learned from the grasps a user selects (work in progress)."""
+"""The ``pairwise`` grasp ranker: grasp preferences learned from the grasps a user selects.
+
+Every selection (``pbd_grasp_selected``) goes into the workspace's preference store
+(:mod:`pbd.preferences`); ``pbd ranker train`` fits a 50-tree random forest on the pairwise rows the
+selections yield (Algorithm 2) and writes ``models/pairwise.joblib``; the ranker orders candidates by
+the forest's votes over all ordered pairs (Algorithm 1). Without a model it ranks by pointwise score and
+says so in ``Ranking.warnings``. Set ``PBD_PAIRWISE_AUTOTRAIN=1`` to retrain after every selection.
+
+This module stays import-light (it is loaded with every plugin): scikit-learn and joblib are imported
+only when a model is trained or loaded.
+"""
+
+from __future__ import annotations
+
+import os
+
+from pbd.plugins import hookimpl
+from pbd.preferences import pair_vectors, pairwise_rows
+from plugins.rank_pairwise.ranker import FALLBACK_WARNING, PairwiseRanker
+
+__all__ = ["AUTOTRAIN_ENV", "FALLBACK_WARNING", "PairwiseRanker", "pair_vectors", "pairwise_rows"]
+
+AUTOTRAIN_ENV = "PBD_PAIRWISE_AUTOTRAIN"
+"""Set to 1 (or true/yes) to retrain the pairwise model after each stored selection."""
+
+_RANKER = PairwiseRanker()
+
+
+@hookimpl
+def pbd_grasp_rankers():
+    return [_RANKER]
+
+
+@hookimpl
+def pbd_grasp_selected(record):
+    """Store the selection in the workspace's preference store (one transaction); retrain if asked."""
+    from pbd.preferences import PreferenceStore
+
+    PreferenceStore.for_workspace().add(record)
+    if os.environ.get(AUTOTRAIN_ENV, "").strip().lower() in ("1", "true", "yes", "on"):
+        _RANKER.train(folds=0)
+
+
+@hookimpl
+def pbd_add_commands(commands, bench):
+    from plugins.rank_pairwise.commands import add_commands
+
+    add_commands(commands)

@@ -1,0 +1,318 @@
+"""The preference store: every grasp selection, kept in a SQLite database in the user's workspace.
+
+A selection is one row of the ``selections`` table: when it happened, the program and step, who chose
+(``source``: 'user' or a scripted demonstrator's name), the object's landmark (JSON), its six features,
+the (n, 5) metrics of all n candidates and the index chosen. Pairwise training rows (Algorithm 2) are
+*derived on read* by :func:`pairwise_rows`, not stored: the selection is the one source of truth, a change
+to how rows are built needs no migration, and a selection is a single ``INSERT`` that is either wholly in
+the database or not at all.
+
+Durability and concurrency: the database runs in WAL mode with ``synchronous=FULL`` and a busy timeout,
+each :meth:`PreferenceStore.add` is one ``BEGIN IMMEDIATE ... COMMIT`` transaction on a short-lived
+connection, so a crash, Ctrl-C or SIGKILL never loses a committed selection nor leaves half of one, and
+a CLI run and the TUI can write to the same workspace at once (a writer waits up to the busy timeout for
+the other's transaction).
+
+Pairwise vectors (the design's x_ij) are built in one place, :func:`pair_vectors`, used both for training
+rows here and for ranking (``plugins.rank_pairwise``), so training and inference preprocessing cannot
+drift apart. Algorithm 2 lives in the core, not in the ``pairwise`` plugin, because the store (core) must
+derive rows and the core imports no concrete plugin; the plugin re-exports it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sqlite3
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from pbd.plugin_types import SelectionRecord
+
+WORKSPACE_ENV = "PBD_WORKSPACE"
+"""Environment variable naming the user's workspace folder (default ``./workspace``)."""
+
+STORE_FILE = "preferences.sqlite"
+
+N_OBJECT_FEATURES = 6
+N_METRICS = 5
+FEATURE_NAMES: tuple[str, ...] = (
+    "color_L", "color_a", "color_b", "height_m", "extent_major_m", "extent_minor_m",
+    "d_m1", "d_m2", "d_m3", "d_m4", "d_m5",
+)
+"""Names of the 11 values of a pairwise vector x_ij: the object's features, then m_i - m_j."""
+
+SCHEMA_VERSION = 1
+BUSY_TIMEOUT_S = 10.0
+"""How long a writer waits for another process's transaction before giving up."""
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS selections (
+    id INTEGER PRIMARY KEY,
+    created_at TEXT NOT NULL,
+    program TEXT NOT NULL,
+    step_id TEXT NOT NULL,
+    source TEXT NOT NULL,
+    object_key TEXT NOT NULL,
+    landmark_json TEXT NOT NULL,
+    features_json TEXT NOT NULL,
+    metrics_json TEXT NOT NULL,
+    n_candidates INTEGER NOT NULL CHECK (n_candidates >= 1),
+    selected INTEGER NOT NULL CHECK (selected >= 0 AND selected < n_candidates)
+);
+CREATE INDEX IF NOT EXISTS selections_object ON selections (object_key);
+"""
+
+
+def workspace_dir(explicit: str | os.PathLike | None = None) -> Path:
+    """The workspace folder: ``explicit`` if given, else ``$PBD_WORKSPACE``, else ``./workspace``."""
+    if explicit is not None:
+        return Path(explicit)
+    return Path(os.environ.get(WORKSPACE_ENV) or "workspace")
+
+
+def store_path(workspace: str | os.PathLike | None = None) -> Path:
+    """Where the preference database of ``workspace`` (see :func:`workspace_dir`) lives."""
+    return workspace_dir(workspace) / STORE_FILE
+
+
+def pair_vectors(object_features: np.ndarray, metric_differences: np.ndarray) -> np.ndarray:
+    """(k, 11) pairwise vectors [object features, m_i - m_j] for (k, 5) metric differences.
+
+    The single definition of the classifier's input, for training rows and for ranking alike.
+    """
+    f = np.asarray(object_features, dtype=np.float64).reshape(N_OBJECT_FEATURES)
+    d = np.asarray(metric_differences, dtype=np.float64).reshape(-1, N_METRICS)
+    out = np.empty((d.shape[0], N_OBJECT_FEATURES + N_METRICS))
+    out[:, :N_OBJECT_FEATURES] = f
+    out[:, N_OBJECT_FEATURES:] = d
+    return out
+
+
+def pairwise_rows(object_features: np.ndarray, metrics: np.ndarray, selected: int) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 2: one selection ``selected`` among n candidates -> 2(n-1) rows X (2(n-1), 11), y.
+
+    For every other candidate i: [f, m_s - m_i] labelled 1 (s preferred), then [f, m_i - m_s] labelled 0.
+    Rows come in that order: the n-1 positive rows first, by increasing i, then the n-1 negative rows.
+    """
+    m = _check_metrics(metrics)
+    s = _check_selected(selected, len(m))
+    others = np.delete(m, s, axis=0)
+    diffs = np.concatenate([m[s] - others, others - m[s]])
+    y = np.concatenate([np.ones(len(others), dtype=np.int64), np.zeros(len(others), dtype=np.int64)])
+    return pair_vectors(object_features, diffs), y
+
+
+@dataclass(frozen=True)
+class StoredSelection:
+    """A selection as the store holds it."""
+
+    id: int
+    created_at: str
+    """ISO 8601 UTC time the selection was stored."""
+    object_key: str
+    """What groups selections of one object (see :func:`object_key`)."""
+    record: SelectionRecord
+
+
+class PairwiseDataset(NamedTuple):
+    """Training data derived from every stored selection (Algorithm 2)."""
+
+    X: np.ndarray
+    """(m, 11) pairwise vectors, columns :data:`FEATURE_NAMES`."""
+    y: np.ndarray
+    """(m,) 1 where the first grasp of the pair was preferred."""
+    groups: np.ndarray
+    """(m,) object key of each row's selection: rows of one object share it."""
+    selections: np.ndarray
+    """(m,) id of each row's selection: group k-fold on this keeps a selection's rows in one fold."""
+
+
+@dataclass(frozen=True)
+class StoreStats:
+    """How much preference data a store holds."""
+
+    path: str
+    selections: int
+    objects: int
+    rows: int
+    """Pairwise rows the selections yield: the sum of 2(n-1)."""
+    by_object: dict[str, int] = field(default_factory=dict)
+    """Selections per object key."""
+    by_source: dict[str, int] = field(default_factory=dict)
+    """Selections per source ('user', a demonstrator's name)."""
+    first_at: str | None = None
+    last_at: str | None = None
+
+
+def object_key(record: SelectionRecord) -> str:
+    """The key that groups selections of one object.
+
+    A landmark ``name`` (a scripted demonstrator sets the catalog name) if present, else
+    ``program/step`` (the object a program step names), else the rounded object features.
+    """
+    name = record.landmark.get("name") if isinstance(record.landmark, dict) else None
+    if name:
+        return str(name)
+    if record.program:
+        return f"{record.program}/{record.step_id}"
+    return "features:" + ",".join(f"{v:.2f}" for v in np.asarray(record.object_features, dtype=float))
+
+
+class PreferenceStore:
+    """The selections of one workspace: ``PreferenceStore(path)`` opens (and creates) the database file."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with self._connect() as conn:
+            conn.execute("PRAGMA journal_mode=WAL")
+            conn.executescript(_SCHEMA)
+            version = conn.execute("PRAGMA user_version").fetchone()[0]
+            if version == 0:
+                conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+            elif version != SCHEMA_VERSION:
+                raise ValueError(f"{self.path}: preference store schema {version}, this version reads {SCHEMA_VERSION}")
+
+    @classmethod
+    def for_workspace(cls, workspace: str | os.PathLike | None = None) -> "PreferenceStore":
+        return cls(store_path(workspace))
+
+    def _connect(self) -> _Connection:
+        return _Connection(self.path)
+
+    def add(self, record: SelectionRecord) -> int:
+        """Store one selection in one transaction; returns its id. Bad shapes raise ValueError."""
+        features = np.asarray(record.object_features, dtype=np.float64).reshape(-1)
+        if features.shape != (N_OBJECT_FEATURES,) or not np.all(np.isfinite(features)):
+            raise ValueError(f"object_features must be {N_OBJECT_FEATURES} finite values, got {features.tolist()}")
+        metrics = _check_metrics(record.metrics)
+        selected = _check_selected(record.selected, len(metrics))
+        row = (
+            datetime.now(timezone.utc).isoformat(timespec="microseconds"),
+            record.program or "",
+            record.step_id or "",
+            record.source,
+            object_key(record),
+            json.dumps(_jsonable(record.landmark), sort_keys=True),
+            json.dumps(features.tolist()),
+            json.dumps(metrics.tolist()),
+            len(metrics),
+            selected,
+        )
+        with self._connect() as conn:
+            conn.execute("BEGIN IMMEDIATE")
+            cur = conn.execute(
+                "INSERT INTO selections (created_at, program, step_id, source, object_key, landmark_json,"
+                " features_json, metrics_json, n_candidates, selected) VALUES (?,?,?,?,?,?,?,?,?,?)",
+                row,
+            )
+            conn.execute("COMMIT")
+            return int(cur.lastrowid)
+
+    def selections(self) -> list[StoredSelection]:
+        """Every selection, oldest first."""
+        with self._connect() as conn:
+            rows = conn.execute(
+                "SELECT id, created_at, program, step_id, source, object_key, landmark_json, features_json,"
+                " metrics_json, selected FROM selections ORDER BY id"
+            ).fetchall()
+        out = []
+        for sid, created, program, step, source, key, landmark, feats, mets, selected in rows:
+            record = SelectionRecord(
+                object_features=np.asarray(json.loads(feats), dtype=np.float64),
+                metrics=np.asarray(json.loads(mets), dtype=np.float64).reshape(-1, N_METRICS),
+                selected=int(selected),
+                landmark=json.loads(landmark),
+                source=source,
+                program=program,
+                step_id=step,
+            )
+            out.append(StoredSelection(int(sid), created, key, record))
+        return out
+
+    def pairwise_dataset(self) -> PairwiseDataset:
+        """All selections turned into pairwise rows (Algorithm 2), with object and selection groups."""
+        xs, ys, groups, sels = [], [], [], []
+        for sel in self.selections():
+            X, y = pairwise_rows(sel.record.object_features, sel.record.metrics, sel.record.selected)
+            xs.append(X)
+            ys.append(y)
+            groups.append(np.full(len(y), sel.object_key, dtype=object))
+            sels.append(np.full(len(y), sel.id, dtype=np.int64))
+        if not xs:
+            return PairwiseDataset(np.zeros((0, len(FEATURE_NAMES))), np.zeros(0, dtype=np.int64),
+                                   np.zeros(0, dtype=object), np.zeros(0, dtype=np.int64))
+        return PairwiseDataset(np.concatenate(xs), np.concatenate(ys), np.concatenate(groups), np.concatenate(sels))
+
+    def stats(self) -> StoreStats:
+        with self._connect() as conn:
+            n, rows, first, last = conn.execute(
+                "SELECT COUNT(*), COALESCE(SUM(2 * (n_candidates - 1)), 0), MIN(created_at), MAX(created_at)"
+                " FROM selections"
+            ).fetchone()
+            by_object = dict(conn.execute(
+                "SELECT object_key, COUNT(*) FROM selections GROUP BY object_key ORDER BY object_key").fetchall())
+            by_source = dict(conn.execute(
+                "SELECT source, COUNT(*) FROM selections GROUP BY source ORDER BY source").fetchall())
+        return StoreStats(str(self.path), int(n), len(by_object), int(rows), by_object, by_source, first, last)
+
+    def integrity_check(self) -> str:
+        """SQLite's ``PRAGMA integrity_check``: 'ok' for a consistent database."""
+        with self._connect() as conn:
+            return conn.execute("PRAGMA integrity_check").fetchone()[0]
+
+
+class _Connection:
+    """A short-lived connection in autocommit mode (transactions are explicit), closed on exit.
+
+    Opening per operation keeps no lock between calls and works from any thread (the TUI's workers).
+    """
+
+    def __init__(self, path: Path):
+        self.conn = sqlite3.connect(path, timeout=BUSY_TIMEOUT_S, isolation_level=None)
+        self.conn.execute(f"PRAGMA busy_timeout={int(BUSY_TIMEOUT_S * 1000)}")
+        self.conn.execute("PRAGMA synchronous=FULL")
+
+    def __enter__(self) -> sqlite3.Connection:
+        return self.conn
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            if self.conn.in_transaction:
+                self.conn.execute("ROLLBACK")
+        finally:
+            self.conn.close()
+
+
+def _check_metrics(metrics: np.ndarray) -> np.ndarray:
+    m = np.asarray(metrics, dtype=np.float64)
+    if m.ndim != 2 or m.shape[1] != N_METRICS or m.shape[0] < 1:
+        raise ValueError(f"metrics must be (n, {N_METRICS}) with n >= 1, got shape {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise ValueError("metrics must be finite")
+    return m
+
+
+def _check_selected(selected: int, n: int) -> int:
+    s = int(selected)
+    if not 0 <= s < n:
+        raise ValueError(f"selected index {selected} is outside the {n} candidates")
+    return s
+
+
+def _jsonable(value):
+    """Landmarks come from pydantic ``model_dump``: plain data, maybe with numpy values."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

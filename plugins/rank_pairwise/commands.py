@@ -1,0 +1,101 @@
+"""``pbd ranker train`` and ``pbd ranker stats``."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+console = Console(highlight=False)
+
+
+def add_commands(commands: argparse._SubParsersAction) -> None:
+    ranker = commands.add_parser("ranker", help="train and inspect learning grasp rankers")
+    sub = ranker.add_subparsers(dest="ranker_command", metavar="SUBCOMMAND")
+    ranker.set_defaults(func=lambda args: (ranker.print_help(), 2)[1])
+
+    p = sub.add_parser("train", help="retrain a ranker from the workspace's preference store")
+    p.add_argument("--ranker", default="pairwise", help="the ranker to train (default: pairwise)")
+    p.add_argument("--workspace", type=Path, default=None, metavar="DIR",
+                   help="workspace folder (default: $PBD_WORKSPACE or ./workspace)")
+    p.add_argument("--folds", type=int, default=5, help="cross-validation folds, grouped by selection (0: skip)")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=train_command)
+
+    p = sub.add_parser("stats", help="how many selections, objects and rows the preference store holds")
+    p.add_argument("--workspace", type=Path, default=None, metavar="DIR",
+                   help="workspace folder (default: $PBD_WORKSPACE or ./workspace)")
+    p.set_defaults(func=stats_command)
+
+
+def trainable_rankers(registry) -> list[str]:
+    return [n for n in registry.names("ranker") if callable(getattr(registry.get("ranker", n), "train", None))]
+
+
+def train_command(args) -> int:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from pbd.errors import PluginNotFound
+    from pbd.plugins import default_registry
+
+    registry = default_registry()
+    ranker = registry.get("ranker", args.ranker)
+    if not callable(getattr(ranker, "train", None)):
+        raise PluginNotFound("trainable ranker", args.ranker, trainable_rankers(registry))
+    t0 = time.perf_counter()
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                  TimeElapsedColumn(), console=console, transient=False) as bar:
+        task = bar.add_task(f"training {args.ranker}", total=1)
+
+        def progress(description: str, completed: int, total: int) -> None:
+            bar.update(task, description=f"{args.ranker}: {description}", completed=completed, total=max(total, 1))
+
+        report = ranker.train(workspace=args.workspace, progress=progress, folds=args.folds, seed=args.seed)
+    total_s = time.perf_counter() - t0
+    table = Table(title=f"trained {args.ranker}", show_header=False)
+    table.add_column("what")
+    table.add_column("value")
+    for key, value in report.rows_for_display():
+        table.add_row(key, value)
+    table.add_row("total time (with cross-validation)", f"{total_s:.2f} s")
+    console.print(table)
+    return 0
+
+
+def stats_command(args) -> int:
+    from pbd.preferences import PreferenceStore, store_path
+
+    path = store_path(args.workspace)
+    if not path.exists():
+        console.print(f"no preference store at {path} yet: 0 selections")
+        return 0
+    stats = PreferenceStore(path).stats()
+    table = Table(title=f"preference store {stats.path}", show_header=False)
+    table.add_column("what")
+    table.add_column("value")
+    table.add_row("selections", str(stats.selections))
+    table.add_row("objects", str(stats.objects))
+    table.add_row("pairwise rows (2(n-1) per selection)", str(stats.rows))
+    for source, n in stats.by_source.items():
+        table.add_row(f"  from {source}", str(n))
+    for key, n in stats.by_object.items():
+        table.add_row(f"  object {key}", f"{n} selections")
+    if stats.first_at:
+        table.add_row("first / last", f"{stats.first_at} / {stats.last_at}")
+    console.print(table)
+    from pbd.errors import ModelError
+    from plugins.rank_pairwise.model_file import load_model, model_path
+
+    mp = model_path(args.workspace)
+    try:
+        if mp.exists():
+            header = load_model(mp).header
+            console.print(f"pairwise model {mp}: trained {header['trained_at']} on {header['n_rows']} rows")
+        else:
+            console.print(f"no pairwise model at {mp} yet")
+    except ModelError as exc:
+        console.print(f"[yellow]pairwise model: {exc}[/]")
+    return 0

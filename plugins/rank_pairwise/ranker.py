@@ -1,0 +1,58 @@
+"""The ``pairwise`` grasp ranker object (the plugin registers one instance)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from pbd.plugin_types import Ranking, RankingContext
+from pbd.preferences import PreferenceStore, workspace_dir
+
+FALLBACK_WARNING = "no pairwise model yet: ranked by pointwise; train with `pbd ranker train`"
+
+
+class PairwiseRanker:
+    """Algorithm 1 with the random forest trained on the workspace's preference store.
+
+    ``workspace`` None means the user's workspace, resolved at every call (``$PBD_WORKSPACE`` or
+    ``./workspace``), so a changed environment or a retrained model is picked up without a restart.
+    """
+
+    name = "pairwise"
+    version = "1.0"
+
+    def __init__(self, workspace: str | os.PathLike | None = None):
+        from plugins.rank_pairwise.model_file import ModelCache
+
+        self.workspace = None if workspace is None else Path(workspace)
+        self._cache = ModelCache()
+
+    def for_workspace(self, workspace: str | os.PathLike) -> "PairwiseRanker":
+        """A ranker bound to another workspace (benchmarks, tests, a second user)."""
+        return PairwiseRanker(workspace)
+
+    @property
+    def model_path(self) -> Path:
+        from plugins.rank_pairwise.model_file import model_path
+
+        return model_path(self.workspace)
+
+    def rank(self, context: RankingContext) -> Ranking:
+        from plugins.rank_pairwise.voting import pointwise_order, vote_ranking
+
+        path = self.model_path
+        if not path.exists():
+            order, scores = pointwise_order(context.metrics)
+            return Ranking(order, scores, [FALLBACK_WARNING])
+        model = self._cache.get(path)
+        order, _, scores = vote_ranking(model.classifier, context.object_features, context.metrics)
+        return Ranking(order, scores)
+
+    def train(self, workspace: str | os.PathLike | None = None, progress=None, folds: int = 5, seed: int = 0):
+        """Retrain from the store of ``workspace`` (default: this ranker's); returns a TrainingReport."""
+        from plugins.rank_pairwise.model_file import model_path
+        from plugins.rank_pairwise.training import _no_progress, train_from_store
+
+        ws = workspace_dir(workspace if workspace is not None else self.workspace)
+        store = PreferenceStore.for_workspace(ws)
+        return train_from_store(store, model_path(ws), folds=folds, seed=seed, progress=progress or _no_progress)
