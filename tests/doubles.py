@@ -19,7 +19,7 @@ BOX_SIZE = np.array([0.05, 0.05, 0.12])
 RED = (200, 30, 30)
 
 
-def table_and_box_cloud(box_center=BOX_CENTER, width=64, height=48) -> PointCloud:
+def table_and_box_cloud(box_center=BOX_CENTER, width=128, height=96) -> PointCloud:
     """An organised cloud: a grey table grid with a red box standing on it (labels as the simulator's)."""
     xs = np.linspace(0.45, 1.05, width)
     ys = np.linspace(-0.3, 0.3, height)
@@ -28,7 +28,9 @@ def table_and_box_cloud(box_center=BOX_CENTER, width=64, height=48) -> PointClou
     rgb = np.full((height, width, 3), 150, dtype=np.uint8)
     labels = np.ones((height, width), dtype=np.int32)
     inside = (np.abs(gx - box_center[0]) <= BOX_SIZE[0] / 2) & (np.abs(gy - box_center[1]) <= BOX_SIZE[1] / 2)
-    xyz[inside, 2] = box_center[2] + BOX_SIZE[2] / 2
+    # the box seen as a slope from its bottom edge to its top, so its points span its full height
+    rise = (gx[inside] - gx[inside].min()) / max(np.ptp(gx[inside]), 1e-9)
+    xyz[inside, 2] = box_center[2] - BOX_SIZE[2] / 2 + BOX_SIZE[2] * rise
     rgb[inside] = RED
     labels[inside] = 20
     camera = CameraInfo(width, height, 50.0, 50.0, width / 2, height / 2, np.eye(4))
