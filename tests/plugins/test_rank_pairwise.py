@@ -1,0 +1,230 @@
+"""The ``pairwise`` ranker: Algorithm 1 voting, the no-model fallback, model files, the hooks, the commands."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import plugins.rank_pairwise as rank_pairwise
+import pbd.plugins
+from pbd import bench_rank
+from pbd.errors import ModelError
+from pbd.plugin_types import RankingContext, SelectionRecord
+from pbd.plugins import PluginRegistry, make_manager
+from pbd.preferences import PreferenceStore
+from plugins.rank_pairwise import FALLBACK_WARNING, PairwiseRanker
+from plugins.rank_pairwise.model_file import load_model, make_header, model_path, save_model
+from plugins.rank_pairwise.voting import ordered_pairs, pointwise_costs, vote_ranking
+
+
+class LowerM1PreferredDouble:
+    """Test double for the pairwise classifier: says i is preferred over j exactly when m1_i < m1_j.
+
+    Column 6 of x_ij is m1_i - m1_j. Counts calls and rows, so a test can check the single vectorised call.
+    """
+
+    classes_ = np.array([0, 1])
+
+    def __init__(self):
+        self.calls = []
+
+    def predict_proba(self, X):
+        self.calls.append(X.shape)
+        p1 = (X[:, 6] < 0).astype(float)
+        return np.column_stack([1 - p1, p1])
+
+
+class UndecidedDouble(LowerM1PreferredDouble):
+    """Test double that never prefers either grasp (P = 0.5): every candidate ties with zero votes."""
+
+    def predict_proba(self, X):
+        self.calls.append(X.shape)
+        return np.full((len(X), 2), 0.5)
+
+
+FEATURES = np.array([50.0, 10.0, -5.0, 0.12, 0.09, 0.07])
+
+
+def context(metrics, features=FEATURES):
+    return RankingContext([], np.asarray(metrics, dtype=float), features, None, np.zeros((0, 3)))
+
+
+def registry():
+    return PluginRegistry(make_manager([rank_pairwise], load_entry_points=False))
+
+
+def test_ordered_pairs_are_all_pairs_once():
+    i, j = ordered_pairs(4)
+    assert len(i) == 12 and np.all(i != j) and len(set(zip(i.tolist(), j.tolist()))) == 12
+
+
+def test_algorithm_1_orders_by_votes_in_one_vectorised_call():
+    m1 = np.array([0.5, 0.1, 0.9, 0.3])
+    metrics = np.column_stack([m1, np.zeros((4, 4))])
+    double = LowerM1PreferredDouble()
+    order, votes, scores = vote_ranking(double, FEATURES, metrics)
+    assert order == [1, 3, 0, 2], "lowest m1 first, as the double prefers"
+    assert votes.tolist() == [1, 3, 0, 2], "candidate i wins one vote per candidate with a larger m1"
+    np.testing.assert_allclose(scores, votes / 3)
+    assert double.calls == [(12, 11)], "all n(n-1) pairs in one predict_proba call"
+
+
+def test_ties_are_broken_by_pointwise_score():
+    metrics = np.array([
+        [0.5, 0.5, 0.5, 0.5, 0.5],  # pointwise 0.5
+        [0.1, 0.1, 0.1, 0.1, 0.1],  # pointwise 0.1: best
+        [0.3, 0.3, 0.3, 0.3, 0.3],  # pointwise 0.3
+        [0.3, 0.3, 0.3, 0.3, 0.3],  # the same: falls back to index order
+    ])
+    order, votes, _ = vote_ranking(UndecidedDouble(), FEATURES, metrics)
+    assert votes.tolist() == [0, 0, 0, 0] and order == [1, 2, 3, 0]
+
+
+@pytest.mark.parametrize("n, expected", [
+    (0, []),    # nothing to rank
+    (1, [0]),   # one candidate, no pairs: the classifier is not asked
+])
+def test_degenerate_candidate_sets(n, expected):
+    double = LowerM1PreferredDouble()
+    assert vote_ranking(double, FEATURES, np.zeros((n, 5)))[0] == expected and double.calls == []
+
+
+def test_pointwise_cost_is_the_design_formula():
+    metrics = np.random.default_rng(0).random((7, 5))
+    np.testing.assert_allclose(pointwise_costs(metrics), 0.2 * metrics.sum(axis=1))
+
+
+def test_without_a_model_it_ranks_by_pointwise_and_says_so(tmp_path):
+    metrics = np.array([[0.9] * 5, [0.1] * 5, [0.5] * 5])
+    ranking = PairwiseRanker(tmp_path).rank(context(metrics))
+    assert ranking.order == [1, 2, 0]
+    assert ranking.warnings == [FALLBACK_WARNING]
+    assert "pbd ranker train" in FALLBACK_WARNING and "pointwise" in FALLBACK_WARNING
+
+
+def _fill(store, n_selections=40, n_candidates=10):
+    for rec in bench_rank.synthetic_selections(n_selections, n_candidates, seed=3, n_objects=4):
+        store.add(rec)
+
+
+def test_train_then_rank_uses_the_model(tmp_path):
+    _fill(PreferenceStore.for_workspace(tmp_path))
+    ranker = PairwiseRanker(tmp_path)
+    report = ranker.train(folds=3)
+    assert report.rows == 40 * 18 and report.selections == 40 and report.objects == 4
+    assert report.cv is not None and report.cv.folds == 3 and report.cv.accuracy > 0.7, report.cv
+    assert set(report.cv.per_object) == {f"synthetic-{k}" for k in range(4)}
+    header = load_model(model_path(tmp_path)).header
+    assert header["n_rows"] == 720 and header["n_features"] == 11 and header["kind"].startswith("pbd.pairwise")
+    assert not list((tmp_path / "models").glob(".*.tmp")), "the atomic write leaves no temporary file"
+    ranking = ranker.rank(context(np.random.default_rng(5).random((30, 5)), bench_rank.synthetic_features(
+        np.random.default_rng(6))))
+    assert ranking.warnings == [] and sorted(ranking.order) == list(range(30))
+
+
+def _trained_classifier():
+    from plugins.rank_pairwise.training import fit_forest
+
+    X = np.random.default_rng(0).random((20, 11))
+    return fit_forest(X, (X[:, 6] < 0.5).astype(int))
+
+
+@pytest.mark.parametrize("change, named", [
+    ({"version": 99}, "version"),                              # a model from another version of pbd
+    ({"feature_names": ["x"] * 11}, "feature_names"),          # trained on other features
+    ({"n_features": 12, "feature_names": ["x"] * 12}, "n_features"),  # another feature count
+    ({"kind": "agile-svm"}, "kind"),                           # some other model
+    ({"sklearn_version": "0.1"}, "sklearn_version"),           # pickled by another scikit-learn
+])
+def test_mismatched_model_is_refused(tmp_path, change, named):
+    path = model_path(tmp_path)
+    save_model(path, _trained_classifier(), {**make_header(20), **change})
+    with pytest.raises(ModelError) as err:
+        PairwiseRanker(tmp_path).rank(context(np.random.default_rng(1).random((4, 5))))
+    assert str(path) in str(err.value) and named in str(err.value), str(err.value)
+
+
+def test_unreadable_model_is_refused(tmp_path):
+    path = model_path(tmp_path)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"not a joblib file")
+    with pytest.raises(ModelError, match="not a readable joblib model"):
+        load_model(path)
+
+
+def test_pbd_grasp_selected_stores_in_the_workspace(tmp_path, monkeypatch):
+    monkeypatch.setenv("PBD_WORKSPACE", str(tmp_path))
+    monkeypatch.delenv(rank_pairwise.AUTOTRAIN_ENV, raising=False)
+    rec = SelectionRecord(FEATURES, np.random.default_rng(2).random((5, 5)), 3, {"dimensions_m": [1, 2, 3]},
+                          "user", "prog", "step")
+    registry().hook.pbd_grasp_selected(record=rec)
+    stats = PreferenceStore.for_workspace(tmp_path).stats()
+    assert (stats.selections, stats.rows) == (1, 8) and not model_path(tmp_path).exists()
+    monkeypatch.setenv(rank_pairwise.AUTOTRAIN_ENV, "1")
+    registry().hook.pbd_grasp_selected(record=rec)
+    assert model_path(tmp_path).exists(), "with PBD_PAIRWISE_AUTOTRAIN=1 each selection retrains"
+
+
+def test_registered_as_a_ranker():
+    reg = registry()
+    assert "pairwise" in reg.names("ranker") and reg.get("ranker", "pairwise").version
+
+
+@pytest.fixture
+def cli(monkeypatch):
+    """Run ``pbd ...`` through the real CLI entry, with only this plugin installed; returns the exit code."""
+    import pbd.cli
+    import pbd.plugins
+
+    monkeypatch.setattr(pbd.plugins, "_default", registry())
+    return lambda *argv: pbd.cli.main(list(argv))
+
+
+def test_train_and_stats_commands(tmp_path, cli, capsys):
+    assert cli("ranker", "stats", "--workspace", str(tmp_path)) == 0
+    assert "0 selections" in capsys.readouterr().out
+    _fill(PreferenceStore.for_workspace(tmp_path), n_selections=12, n_candidates=6)
+    assert cli("ranker", "train", "--workspace", str(tmp_path), "--folds", "3") == 0
+    out = capsys.readouterr().out
+    assert "cross-validated pair accuracy" in out and "120" in out, out
+    assert model_path(tmp_path).exists()
+    assert cli("ranker", "stats", "--workspace", str(tmp_path)) == 0
+    out = capsys.readouterr().out
+    assert "12" in out and "120" in out and "trained" in out, out
+
+
+def test_training_on_an_empty_store_fails_clearly(tmp_path, cli, capsys):
+    assert cli("ranker", "train", "--workspace", str(tmp_path)) == 1
+    assert "no selection" in capsys.readouterr().err
+
+
+def test_bench_rank_runs_quickly_on_a_small_problem():
+    lines = []
+    result = bench_rank.run(candidates=40, repeats=2, selections=20, out=lines.append, registry=registry())
+    assert result["ordered_pairs"] == 40 * 39 and result["median_rank_s"] > 0
+    assert any("SYNTHETIC" in line for line in lines)
+
+
+class _UntrainablePlugin:
+    """Test double plugin: registers a ranker with no ``train`` method."""
+
+    class Ranker:
+        name, version = "fixed", "0"
+
+        def rank(self, context):
+            raise AssertionError("not called")
+
+    @staticmethod
+    @pbd.plugins.hookimpl
+    def pbd_grasp_rankers():
+        return [_UntrainablePlugin.Ranker()]
+
+
+def test_training_a_ranker_that_cannot_learn_lists_those_that_can(tmp_path, monkeypatch, capsys):
+    import pbd.cli
+
+    monkeypatch.setattr(pbd.plugins, "_default", PluginRegistry(make_manager([rank_pairwise, _UntrainablePlugin],
+                                                                             load_entry_points=False)))
+    assert pbd.cli.main(["ranker", "train", "--ranker", "fixed", "--workspace", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert "'fixed'" in err and "'pairwise'" in err, err
