@@ -109,7 +109,9 @@ def _syntax_error(exc: yaml.MarkedYAMLError, file: str) -> ProgramError:
     mark = exc.problem_mark or exc.context_mark
     problem = exc.problem or "syntax error"
     if exc.context:
-        problem = f"{exc.context}, {problem}"
+        where = exc.context_mark
+        started = f" (started at line {where.line + 1}, column {where.column + 1})" if where and mark and where.line != mark.line else ""
+        problem = f"{exc.context}{started}, {problem}"
     line, column = (mark.line + 1, mark.column + 1) if mark else (None, None)
     return ProgramError(f"YAML syntax error: {problem}", file=file, line=line, column=column)
 

@@ -1,0 +1,218 @@
+"""pbd.loader: every kind of program error names file:line:column, the step, the value and the choices."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from pbd.errors import ProgramError, ProgramValidationError
+from pbd.loader import load_program, parse_program
+from pbd.program import ACTIONS, GenerateGraspsStep, Program, SelectGraspStep
+
+FIXTURES = Path(__file__).parent / "fixtures"
+KNOWN = {"segmenter": ["euclidean", "oracle"], "sampler": ["antipodal"], "ranker": ["pointwise", "random"]}
+
+
+@dataclass(frozen=True)
+class Case:
+    fixture: str
+    text: str
+    """A piece of the message expected."""
+    line: int
+    column: int
+    step_id: str | None = None
+    value: object = None
+    choices: tuple = ()
+
+
+CASES = [
+    # A misspelt key in a step: pointed at the key; the choices are that action's keys.
+    Case("unknown-key", "unknown key in a select-grasp step", 14, 5, "pick", "strtegy",
+         ("id", "action", "description", "grasps", "strategy", "max_attempts", "demonstrated")),
+    # A misspelt key inside a landmark: the choices are the landmark's keys (its required one is reported too).
+    Case("unknown-landmark-key", "unknown key in 'object' (a landmark)", 12, 7, "box-grasps", "colour_lab",
+         ("dimensions_m", "color_lab", "position_m", "threshold")),
+    # An action that does not exist: pointed at the value; the choices are the seven actions.
+    Case("unknown-action", "unknown action", 7, 13, "seg", "segmnet", ACTIONS),
+    # A step without an action: pointed at the step.
+    Case("missing-action", "missing required key 'action' in a step", 4, 5, "look", None, ACTIONS),
+    # A word where a number belongs: the message says a number was expected, at the list item.
+    Case("wrong-type", "'object.dimensions_m[1]' should be a number", 11, 27, "box-grasps", "tall"),
+    # A list of the wrong length in a union field: one message naming both accepted forms.
+    Case("wrong-length", "'target' should be 'table' or a list of 3 numbers", 6, 13, "look", [0.7, 0.0], ("table",)),
+    # A value outside a fixed set of words: the choices are the words.
+    Case("wrong-choice", "unknown value for 'command'", 6, 14, "close", "shut", ("open", "close")),
+    # A required field left out: pointed at the step's mapping.
+    Case("missing-field", "missing required key 'object' in a generate-grasps step", 8, 5, "box-grasps"),
+    # The same step id twice: pointed at the second.
+    Case("duplicate-id", "duplicate step id (first used at line 4)", 6, 9, "look", "look"),
+    # select-grasp naming a step that does not exist: the choices are the earlier generate-grasps steps.
+    Case("grasps-missing-step", "'grasps' names no step of this program", 13, 13, "pick", "mug-grasps",
+         ("box-grasps",)),
+    # select-grasp naming a step that is not a generate-grasps step.
+    Case("grasps-not-generate", "'grasps' must name a generate-grasps step, and 'seg' is a segment step", 13, 13,
+         "pick", "seg", ("box-grasps",)),
+    # select-grasp naming a generate-grasps step that comes after it: no earlier one to choose.
+    Case("grasps-later", "'grasps' must name an earlier generate-grasps step, and 'box-grasps' comes later", 10, 13,
+         "pick", "box-grasps"),
+    # A place before any select-grasp: the hand would be empty.
+    Case("place-without-grasp", "place with no earlier select-grasp: the robot would hold nothing", 6, 5, "put"),
+    # A program-wide plugin that is not installed: the choices are the installed segmenters.
+    Case("unknown-plugin", "unknown segmenter plugin", 4, 14, None, "euclidian", ("euclidean", "oracle")),
+    # A per-step plugin override that is not installed: the choices are the installed rankers.
+    Case("unknown-step-plugin", "unknown ranker plugin", 11, 13, "box-grasps", "pairwize", ("pointwise", "random")),
+    # A version this software does not read: only that is reported, the rest may mean something else.
+    Case("version", "unsupported program version; this software reads version 1", 1, 10, None, 2, (1,)),
+    # Broken YAML: the parser's line and column, and where the unclosed list started.
+    Case("syntax", "YAML syntax error: while parsing a flow sequence (started at line 6, column 13)", 7, 7),
+    # A top level that is a list, not a mapping.
+    Case("not-mapping", "the top level must be a mapping with 'version', 'name' and 'steps', not a list", 1, 1),
+    # The same key twice in one mapping: pointed at the second.
+    Case("duplicate-key", "duplicate key in one mapping (first at line 6)", 7, 5, "look", "target"),
+    # An empty file.
+    Case("empty", "the file is empty", 1, 1),
+]  # fmt: skip
+
+
+def _errors(path: Path, known=KNOWN) -> list[ProgramError]:
+    with pytest.raises(ProgramValidationError) as info:
+        load_program(path, known_plugins=known)
+    assert info.value.file == str(path), "expected the validation error to name the file"
+    return info.value.errors
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.fixture for c in CASES])
+def test_each_error_kind(case: Case):
+    path = FIXTURES / "invalid" / f"{case.fixture}.yaml"
+    errors = _errors(path)
+    matching = [e for e in errors if case.text in e.problem]
+    assert matching, f"expected an error containing {case.text!r}, got {[e.message() for e in errors]}"
+    err = matching[0]
+    assert (err.line, err.column) == (case.line, case.column), (
+        f"expected the error at {case.line}:{case.column}, got {err.line}:{err.column}: {err.message()}"
+    )
+    assert err.step_id == case.step_id, f"expected step id {case.step_id!r}, got {err.step_id!r}"
+    assert err.value == case.value, f"expected the bad value {case.value!r}, got {err.value!r}"
+    assert tuple(err.choices) == tuple(case.choices), f"expected choices {case.choices}, got {err.choices}"
+    message = err.message()
+    assert message.startswith(f"{path}:{case.line}:{case.column}: "), f"expected file:line:column first: {message}"
+    if case.step_id:
+        assert f"step {case.step_id!r}: " in message, f"expected the message to name step {case.step_id!r}"
+
+
+def test_many_errors_reported_at_once_sorted_by_line():
+    # Four unrelated mistakes in one file: all four, in file order, each in its own step.
+    errors = _errors(FIXTURES / "invalid" / "many-errors.yaml")
+    found = [(e.line, e.step_id, e.problem) for e in errors]
+    expected = [
+        (6, "look", "unknown key in a look step"),
+        (11, "box-grasps", "'object.dimensions_m' should be a list of 3 numbers"),
+        (15, "pick", "'max_attempts' should be a whole number"),
+        (16, "seg", "duplicate step id (first used at line 7)"),
+    ]
+    assert found == expected, f"expected exactly these errors in this order, got {found}"
+
+
+def test_validation_error_message_lists_every_error():
+    # The exception's text (what the CLI prints) has a header and one line per error.
+    path = FIXTURES / "invalid" / "many-errors.yaml"
+    with pytest.raises(ProgramValidationError) as info:
+        load_program(path)
+    lines = str(info.value).splitlines()
+    assert lines[0] == f"{path}: 4 errors", f"expected a header counting 4 errors, got {lines[0]!r}"
+    assert lines[1].strip().startswith(f"{path}:6:5: step 'look': unknown key"), f"unexpected first line {lines[1]!r}"
+
+
+def test_plugins_not_checked_without_known_plugins():
+    # Without known_plugins nothing is installed to compare with, so any plugin name loads.
+    program = load_program(FIXTURES / "invalid" / "unknown-plugin.yaml")
+    assert program.plugins.segmenter == "euclidian", "expected the program to load with its plugin name"
+
+
+def test_default_plugin_that_is_not_installed_is_reported_at_the_step_using_it():
+    # The program leaves the segmenter at its default, 'euclidean', which is not installed here.
+    text = "version: 1\nname: d\nsteps:\n  - {id: look, action: look}\n  - {id: seg, action: segment}\n"
+    with pytest.raises(ProgramValidationError) as info:
+        parse_program(text, known_plugins={"segmenter": ["oracle"]})
+    (err,) = info.value.errors
+    assert "default segmenter plugin, which is not installed" in err.problem, f"unexpected {err.message()}"
+    assert (err.line, err.step_id, err.value, tuple(err.choices)) == (5, "seg", "euclidean", ("oracle",)), (
+        f"expected line 5, step 'seg', value 'euclidean', choices ('oracle',); got {err.message()}"
+    )
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        # A mapping that is not a step.
+        ("steps:\n  - just-a-word\n", "a step must be a mapping with 'id' and 'action'"),
+        # A steps list with nothing in it.
+        ("steps: []\n", "'steps' needs at least one step"),
+        # strategy 'demonstrated' without the recorded grasp.
+        ("steps:\n  - {id: l, action: look}\n  - {id: s, action: segment}\n"
+         "  - {id: g, action: generate-grasps, object: {dimensions_m: [1, 1, 1], color_lab: [1, 1, 1]}}\n"
+         "  - {id: p, action: select-grasp, grasps: g, strategy: demonstrated}\n",
+         "strategy 'demonstrated' needs the recorded grasp"),
+        # place on the table without a position.
+        ("steps:\n  - {id: l, action: look}\n  - {id: s, action: segment}\n"
+         "  - {id: g, action: generate-grasps, object: {dimensions_m: [1, 1, 1], color_lab: [1, 1, 1]}}\n"
+         "  - {id: p, action: select-grasp, grasps: g}\n  - {id: put, action: place}\n",
+         "place relative to 'table' needs 'position_m'"),
+        # segment before anything was looked at.
+        ("steps:\n  - {id: s, action: segment}\n", "segment with no earlier look step"),
+        # A bad step id.
+        ("steps:\n  - {id: 'a b', action: look}\n", "a step id may contain only letters, digits"),
+        # A number out of range.
+        ("steps:\n  - {id: l, action: look}\n  - {id: s, action: segment}\n"
+         "  - {id: g, action: generate-grasps, object: {dimensions_m: [1, 1, 1], color_lab: [1, 1, 1], threshold: 0}}\n",
+         "'object.threshold' should be greater than 0"),
+    ],
+)  # fmt: skip
+def test_more_error_messages(text, expected):
+    with pytest.raises(ProgramValidationError) as info:
+        parse_program("version: 1\nname: t\n" + text, file="t.yaml")
+    problems = [e.problem for e in info.value.errors]
+    assert any(expected in p for p in problems), f"expected a problem containing {expected!r}, got {problems}"
+    assert all(e.line is not None for e in info.value.errors), "expected every error to carry a line"
+
+
+def test_missing_file_is_a_validation_error():
+    # A path that does not exist is reported like any other problem with the program.
+    with pytest.raises(ProgramValidationError, match="cannot read the program: No such file"):
+        load_program(FIXTURES / "no-such-program.yaml")
+
+
+@pytest.mark.parametrize("name", ["full", "minimal", "key-order"])
+def test_valid_programs_load(name):
+    # Each valid fixture loads with the plugins it names installed.
+    program = load_program(FIXTURES / "valid" / f"{name}.yaml", known_plugins=KNOWN)
+    assert isinstance(program, Program), "expected a Program"
+    assert program.version == 1 and program.steps, "expected version 1 and some steps"
+
+
+def test_full_program_fields():
+    # The full example loads into the models with the values written.
+    program = load_program(FIXTURES / "valid" / "full.yaml", known_plugins=KNOWN)
+    assert [s.action for s in program.steps] == [
+        "look", "segment", "generate-grasps", "select-grasp", "place", "gripper", "move-arm",
+    ], "expected every action once, in file order"  # fmt: skip
+    grasps = program.step("mug-grasps")
+    assert isinstance(grasps, GenerateGraspsStep) and grasps.object.dimensions_m == (0.12, 0.09, 0.1), (
+        "expected the landmark's dimensions as a tuple of floats"
+    )
+    pick = program.step("pick")
+    assert isinstance(pick, SelectGraspStep) and pick.max_attempts == 5, "expected max_attempts 5"
+    assert program.plugins.ranker == "pointwise" and grasps.ranker == "random", "expected the ranker override"
+
+
+def test_yaml_merge_keys_are_followed():
+    # A '<<' merge pulls keys in; explicit keys beside it win.
+    text = (
+        "version: 1\nname: m\nsteps:\n"
+        "  - &look {id: look, action: look, target: table}\n"
+        "  - <<: *look\n    id: look2\n"
+    )
+    program = parse_program(text)
+    assert [s.id for s in program.steps] == ["look", "look2"], "expected the merged step with its own id"

@@ -1,0 +1,135 @@
+"""pbd.loader save side: load-save-load gives an equal program, in the user's key order, without defaults."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from pbd.loader import dump_program, load_program, parse_program, save_program
+from pbd.program import (
+    GenerateGraspsStep,
+    Landmark,
+    LookStep,
+    PlaceStep,
+    PluginChoice,
+    Program,
+    SegmentStep,
+    SelectGraspStep,
+)
+
+VALID = Path(__file__).parent / "fixtures" / "valid"
+
+
+@pytest.mark.parametrize("name", ["full", "minimal", "key-order"])
+def test_load_save_load_is_equal_and_stable(name, tmp_path):
+    # Saving a loaded program and loading it again gives an equal program; saving that again gives
+    # the same text (the format has a fixed point, so files diff cleanly).
+    first = load_program(VALID / f"{name}.yaml")
+    saved = tmp_path / f"{name}.yaml"
+    save_program(first, saved)
+    second = load_program(saved)
+    assert second == first, f"expected {name} to round-trip to an equal program"
+    assert dump_program(second) == saved.read_text(), "expected saving the reloaded program to give the same text"
+    assert [p.name for p in tmp_path.iterdir()] == [f"{name}.yaml"], "expected no temporary file left"
+
+
+def test_saved_text_keeps_the_users_key_order_and_style():
+    # key-order.yaml puts 'name' first, 'version' last, 'action' before 'id', and a flow-style landmark.
+    text = dump_program(load_program(VALID / "key-order.yaml"))
+    top = [line.split(":")[0] for line in text.splitlines() if line and not line.startswith(" ")]
+    assert top == ["name", "steps", "version"], f"expected the top-level keys in the file's order, got {top}"
+    assert "  - action: look\n    id: look\n" in text, "expected 'action' before 'id' as written"
+    assert "  - object: {color_lab: [45.5, 30.25, 12.125], dimensions_m: [0.12, 0.09, 0.1]}\n" in text, (
+        "expected the landmark kept in flow style with its keys in the written order"
+    )
+    assert "  - strategy: demonstrated\n    grasps: box\n    action: select-grasp\n    id: pick\n" in text, (
+        "expected the select-grasp keys in the written order"
+    )
+    assert "      orientation_xyzw: [0.0, 0.7071067811865476, 0.0, 0.7071067811865476]\n" \
+           "      position_m: [0.0, 0.0, 0.05]\n" in text, "expected the nested block mapping in the written order"  # fmt: skip
+
+
+def test_saved_text_omits_defaults():
+    # key-order.yaml spells out defaults: description "", max_attempts 3, relative_to table.
+    text = dump_program(load_program(VALID / "key-order.yaml"))
+    for default in ("description:", "max_attempts:", "relative_to:"):
+        assert default not in text, f"expected {default!r} (a default value) to be left out"
+    assert "strategy: demonstrated" in text, "expected a non-default value to be written"
+
+
+def test_floats_are_written_short_and_exact():
+    # Floats are written as repr() writes them: the shortest text that reads back to the same float.
+    text = dump_program(load_program(VALID / "key-order.yaml"))
+    assert "target: [0.30000000000000004, -1.0e-07, 0.7500000000000001]" in text, (
+        f"expected the shortest exact float text, got:\n{text}"
+    )
+
+
+def _program_in_code() -> Program:
+    return Program(
+        version=1,
+        name="built-in-code",
+        description="Line one.\nLine two.\n",
+        plugins=PluginChoice(ranker="random"),
+        steps=[
+            LookStep(id="look", action="look", target=(0.7, 0.1 + 0.2, 1e-300)),
+            SegmentStep(id="seg", action="segment"),
+            GenerateGraspsStep(
+                id="g",
+                action="generate-grasps",
+                object=Landmark(dimensions_m=(0.1, 0.2, 0.3), color_lab=(50, -3.25, 1e6)),
+            ),
+            SelectGraspStep(id="pick", action="select-grasp", grasps="g", max_attempts=4),
+            PlaceStep(id="put", action="place", position_m=(0.6, -0.2)),
+        ],
+    )
+
+
+def test_program_built_in_code_saves_and_reloads(tmp_path):
+    # A program made in code (no file, so no remembered order) is written in schema order with 'id'
+    # and 'action' first, and reloads equal.
+    program = _program_in_code()
+    path = tmp_path / "p.yaml"
+    save_program(program, path)
+    text = path.read_text()
+    assert text.startswith("version: 1\nname: built-in-code\ndescription: |\n  Line one.\n  Line two.\n"), (
+        f"expected version, name, then the description as a literal block, got:\n{text}"
+    )
+    assert "plugins:\n  ranker: random\n" in text, "expected only the non-default plugin written"
+    assert "  - id: look\n    action: look\n    target: [0.7, 0.30000000000000004, 1.0e-300]\n" in text, (
+        "expected id and action first and the tuple as a flow list"
+    )
+    assert "  - id: seg\n    action: segment\n  - id: g\n" in text, "expected a step of defaults to keep id and action"
+    assert load_program(path) == program, "expected the reloaded program to equal the one built in code"
+
+
+def test_new_keys_go_after_the_users_keys_in_schema_order():
+    # Fields set after loading are written after the keys the file had, in schema order.
+    program = load_program(VALID / "key-order.yaml")
+    pick = program.step("pick")
+    pick.max_attempts = 7
+    pick.description = "take the box"
+    text = dump_program(program)
+    assert (
+        "  - strategy: demonstrated\n    grasps: box\n    action: select-grasp\n    id: pick\n"
+        "    max_attempts: 7\n"  # the file had this key (then at its default), so it keeps its place
+        "    demonstrated:\n"
+    ) in text, f"expected max_attempts in the place the file had it, got:\n{text}"
+    after = text.split("position_m: [0.0, 0.0, 0.05]\n", 1)[1]
+    assert after.startswith("    description: take the box\n"), "expected the new key after the written ones"
+
+
+def test_layout_does_not_affect_equality_and_survives_copies():
+    # Equality compares fields only; model_copy keeps the remembered key order.
+    loaded = load_program(VALID / "key-order.yaml")
+    rebuilt = Program.model_validate(loaded.model_dump())
+    assert rebuilt == loaded, "expected a program rebuilt from the same values to be equal despite its layout"
+    copy = loaded.model_copy(deep=True)
+    assert dump_program(copy) == dump_program(loaded), "expected a copy to save in the same key order"
+
+
+def test_text_round_trip_through_parse():
+    # dump_program and parse_program are inverse on the program: parse(dump(p)) == p.
+    program = _program_in_code()
+    assert parse_program(dump_program(program)) == program, "expected parse(dump(p)) to equal p"
