@@ -228,3 +228,15 @@ def test_training_a_ranker_that_cannot_learn_lists_those_that_can(tmp_path, monk
     assert pbd.cli.main(["ranker", "train", "--ranker", "fixed", "--workspace", str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert "'fixed'" in err and "'pairwise'" in err, err
+
+
+def test_pbd_add_commands_adds_ranker_train_and_stats():
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="pbd")
+    commands = parser.add_subparsers(dest="command")
+    bench = commands.add_parser("bench").add_subparsers(dest="bench")
+    registry().hook.pbd_add_commands(commands=commands, bench=bench)
+    args = parser.parse_args(["ranker", "train", "--workspace", "w", "--folds", "0"])
+    assert args.ranker == "pairwise" and str(args.workspace) == "w" and args.folds == 0 and callable(args.func)
+    assert callable(parser.parse_args(["ranker", "stats"]).func)
