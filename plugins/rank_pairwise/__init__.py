@@ -36,8 +36,9 @@ def pbd_grasp_selected(record):
     """Store the selection in the workspace's preference store (one transaction); retrain if asked."""
     from pbd.preferences import PreferenceStore
 
-    PreferenceStore.for_workspace().add(record)
-    if os.environ.get(AUTOTRAIN_ENV, "").strip().lower() in ("1", "true", "yes", "on"):
+    store = PreferenceStore.for_workspace()
+    store.add(record)
+    if os.environ.get(AUTOTRAIN_ENV, "").strip().lower() in ("1", "true", "yes", "on") and store.stats().rows > 0:
         _RANKER.train(folds=0)
 
 

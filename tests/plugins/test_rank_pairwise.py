@@ -161,6 +161,12 @@ def test_pbd_grasp_selected_stores_in_the_workspace(tmp_path, monkeypatch):
     stats = PreferenceStore.for_workspace(tmp_path).stats()
     assert (stats.selections, stats.rows) == (1, 8) and not model_path(tmp_path).exists()
     monkeypatch.setenv(rank_pairwise.AUTOTRAIN_ENV, "1")
+    single = SelectionRecord(FEATURES, np.zeros((1, 5)), 0, {}, "user", "prog", "other-step")
+    empty_ws = tmp_path / "empty"
+    monkeypatch.setenv("PBD_WORKSPACE", str(empty_ws))
+    registry().hook.pbd_grasp_selected(record=single)  # nothing to learn from a single candidate: no error
+    assert not model_path(empty_ws).exists()
+    monkeypatch.setenv("PBD_WORKSPACE", str(tmp_path))
     registry().hook.pbd_grasp_selected(record=rec)
     assert model_path(tmp_path).exists(), "with PBD_PAIRWISE_AUTOTRAIN=1 each selection retrains"
 
