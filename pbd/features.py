@@ -1,0 +1,138 @@
+"""Object features shared by every ranker and by landmark matching: colour and box dimensions.
+
+The six features of an object (fetch_grasp_suggestion's pairwise ranker) are the CIELAB L, a, b of
+its mean sRGB colour (D65 white) and its box dimensions: the vertical extent first, then the two
+horizontal extents from a PCA of the points projected on the table plane, largest first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pbd.plane import plane_basis
+from pbd.segment import Segment
+
+_SRGB_TO_XYZ = np.array(
+    [
+        [0.4124564, 0.3575761, 0.1804375],
+        [0.2126729, 0.7151522, 0.0721750],
+        [0.0193339, 0.1191920, 0.9503041],
+    ]
+)
+"""Linear sRGB (D65) to CIE XYZ (IEC 61966-2-1)."""
+_WHITE_XYZ = _SRGB_TO_XYZ.sum(axis=1)
+"""D65 reference white as the matrix maps sRGB white, so white comes out as exactly L=100, a=b=0."""
+_EPSILON = (6.0 / 29.0) ** 3
+_KAPPA_INV = 1.0 / (3.0 * (6.0 / 29.0) ** 2)
+
+FEATURE_NAMES = ("L", "a", "b", "height_m", "length_m", "width_m")
+"""Names of the six object features, in order."""
+
+
+def srgb_to_lab(rgb_uint8: np.ndarray) -> np.ndarray:
+    """CIELAB (D65) of sRGB colours: (N, 3) values in 0..255 (uint8 or float) to (N, 3) L, a, b.
+
+    Applies the sRGB transfer function (linear below 0.04045, gamma 2.4 above), the sRGB-to-XYZ
+    matrix and the CIE 1976 L*a*b* formulas. L is in [0, 100].
+    """
+    c = np.asarray(rgb_uint8, dtype=np.float64).reshape(-1, 3) / 255.0
+    linear = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    xyz = linear @ _SRGB_TO_XYZ.T / _WHITE_XYZ
+    f = np.where(xyz > _EPSILON, np.cbrt(xyz), xyz * _KAPPA_INV + 4.0 / 29.0)
+    lab = np.empty_like(f)
+    lab[:, 0] = 116.0 * f[:, 1] - 16.0
+    lab[:, 1] = 500.0 * (f[:, 0] - f[:, 1])
+    lab[:, 2] = 200.0 * (f[:, 1] - f[:, 2])
+    return lab
+
+
+def mean_lab(colors: np.ndarray) -> np.ndarray:
+    """(3,) Lab of the mean sRGB colour of (N, 3) colours (the mean is taken in sRGB, then converted)."""
+    c = np.asarray(colors, dtype=np.float64).reshape(-1, 3)
+    if len(c) == 0:
+        raise ValueError("mean_lab needs at least one colour")
+    return srgb_to_lab(c.mean(axis=0, keepdims=True))[0]
+
+
+def delta_e76(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
+    """CIE76 colour difference: the Euclidean distance in Lab (about 2.3 is just noticeable)."""
+    return np.linalg.norm(np.asarray(lab1, dtype=np.float64) - np.asarray(lab2, dtype=np.float64), axis=-1)
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v)
+
+
+def _horizontal_pca(points_m: np.ndarray, up: np.ndarray):
+    """Heights along ``up``, the (2, 3) horizontal principal axes (major first) and the 2-D coordinates
+    of the points along them."""
+    heights = points_m @ up
+    basis = plane_basis(up)
+    flat = points_m @ basis.T
+    centred = flat - flat.mean(axis=0)
+    if len(points_m) >= 2:
+        _, vectors = np.linalg.eigh(centred.T @ centred)
+        axes2 = vectors[:, ::-1].T  # major first
+    else:
+        axes2 = np.eye(2)
+    axes3 = axes2 @ basis
+    return heights, axes3, points_m @ axes3.T
+
+
+def _points(points_m) -> np.ndarray:
+    p = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+    p = p[np.isfinite(p).all(axis=1)]
+    if len(p) == 0:
+        raise ValueError("an object needs at least one finite point")
+    return p
+
+
+def object_dimensions(points_m: np.ndarray, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """(3,) box size in metres: the extent along ``up``, then the two extents along the principal axes
+    of the points projected on the plane perpendicular to ``up``, largest first."""
+    p = _points(points_m)
+    heights, _, coords = _horizontal_pca(p, _unit(up))
+    horizontal = np.sort(np.ptp(coords, axis=0))[::-1]
+    return np.array([np.ptp(heights), horizontal[0], horizontal[1]])
+
+
+def object_frame(points_m: np.ndarray, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """4x4 pose of the object's PCA-aligned box (fetch_pbd style) in the points' frame.
+
+    The origin is the centre of the box, z is ``up``, x the major horizontal principal axis, y = z x x.
+    The sign of x is fixed so that it points away from the robot: its dot product with the base x
+    axis projected on the table is positive (with the base y axis when x is perpendicular to it).
+    For a symmetric object this sign is a convention, not something the points can tell.
+    """
+    p = _points(points_m)
+    z = _unit(up)
+    heights, axes3, coords = _horizontal_pca(p, z)
+    x = axes3[0]
+    reference = plane_basis(z)[0]
+    if abs(x @ reference) < 1e-6:
+        reference = plane_basis(z)[1]
+    if x @ reference < 0:
+        x = -x
+        coords = coords * np.array([-1.0, 1.0])
+    y = np.cross(z, x)
+    mid_x = (coords[:, 0].min() + coords[:, 0].max()) / 2.0
+    y_coords = p @ y
+    mid_y = (y_coords.min() + y_coords.max()) / 2.0
+    mid_z = (heights.min() + heights.max()) / 2.0
+    frame = np.eye(4)
+    frame[:3, 0], frame[:3, 1], frame[:3, 2] = x, y, z
+    frame[:3, 3] = mid_x * x + mid_y * y + mid_z * z
+    return frame
+
+
+def object_features(segment_or_points, colors: np.ndarray | None = None, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """(6,) [L, a, b, height_m, length_m, width_m] of a :class:`pbd.segment.Segment` or of (N, 3) points
+    with their (N, 3) sRGB ``colors``."""
+    if isinstance(segment_or_points, Segment):
+        points, colors = segment_or_points.points_m, segment_or_points.colors if colors is None else colors
+    else:
+        points = segment_or_points
+        if colors is None:
+            raise ValueError("object_features needs colours when given bare points")
+    return np.concatenate([mean_lab(colors), object_dimensions(points, up)])
