@@ -45,53 +45,64 @@ class _Checker:
 
     def run(self) -> list[ProgramError]:
         self.check_plugins()
-        first_index: dict[str, int] = {}
-        held_by: str | None = None  # id of the select-grasp whose object the hand holds
-        released_by: str | None = None
-        seen: set[str] = set()  # actions so far
+        self.check_ids()
         for i, step in enumerate(self.program.steps):
-            here = ("steps", i)
             action = getattr(step, "action", None)
-            step_id = _text(getattr(step, "id", None))
-            if step_id is not None:
-                if step_id in first_index:
-                    first = self.positions.value(("steps", first_index[step_id], "id"))
-                    where = f" (first used at line {first[0]})" if first else ""
-                    self.report(here + ("id",), f"duplicate step id{where}", step=step, value=step_id)
-                else:
-                    first_index[step_id] = i
-            order = self.complete  # step-order checks need every step
-            if order and action == "segment" and "look" not in seen:
-                self.report(here, "segment with no earlier look step: there is no cloud to segment", step=step)
-            if order and action == "generate-grasps" and "segment" not in seen:
-                self.report(here, "generate-grasps with no earlier segment step: no objects to grasp", step=step)
-            if action in ("place", "move-arm") and isinstance(getattr(step, "relative_to", None), Landmark):
-                if order and "segment" not in seen:
-                    self.report(
-                        here + ("relative_to",),
-                        f"{action} relative to a landmark with no earlier segment step: no objects to match",
-                        step=step,
-                    )
             if action == "select-grasp":
                 self.check_grasps_reference(i, step)
                 self.check_strategy(i, step)
-                held_by, released_by = step_id or "?", None
             elif action == "place":
                 self.check_place_target(i, step)
-                if order and held_by is None:
-                    if released_by is None:
-                        problem = "place with no earlier select-grasp: the robot would hold nothing"
-                    else:
-                        problem = f"place after step {released_by!r} released the object: the robot would hold nothing"
+            for kind in _PLUGIN_FIELDS.get(action, ()):
+                self.check_plugin_name(kind, getattr(step, kind, None), ("steps", i, kind), step)
+        if self.complete:  # the order of steps means something only when every step is there
+            self.check_order()
+        return sorted(self.errors, key=lambda e: (e.line or 0, e.column or 0))
+
+    def check_ids(self) -> None:
+        first_index: dict[str, int] = {}
+        for i, step in enumerate(self.program.steps):
+            step_id = _text(getattr(step, "id", None))
+            if step_id is None:
+                continue
+            if step_id not in first_index:
+                first_index[step_id] = i
+                continue
+            first = self.positions.value(("steps", first_index[step_id], "id"))
+            where = f" (first used at line {first[0]})" if first else ""
+            self.report(("steps", i, "id"), f"duplicate step id{where}", step=step, value=step_id)
+
+    def check_order(self) -> None:
+        """What each step needs from the steps before it: a cloud, objects, a held object or a free hand."""
+        seen: set[str] = set()  # actions so far
+        held_by: str | None = None  # the select-grasp whose object the hand holds
+        released_by: str | None = None  # the step that last let go
+        for i, step in enumerate(self.program.steps):
+            here, action, step_id = ("steps", i), getattr(step, "action", None), _text(getattr(step, "id", None))
+            if action == "segment" and "look" not in seen:
+                self.report(here, "segment with no earlier look step: there is no cloud to segment", step=step)
+            if action == "generate-grasps" and "segment" not in seen:
+                self.report(here, "generate-grasps with no earlier segment step: no objects to grasp", step=step)
+            landmark = isinstance(getattr(step, "relative_to", None), Landmark)
+            if action in ("place", "move-arm") and landmark and "segment" not in seen:
+                problem = f"{action} relative to a landmark with no earlier segment step: no objects to match"
+                self.report(here + ("relative_to",), problem, step=step)
+            if action == "select-grasp":
+                if held_by is not None:
+                    problem = f"select-grasp while the hand holds the object of step {held_by!r}; place it first"
+                    self.report(here, problem, step=step)
+                held_by, released_by = step_id or "?", None
+            elif action == "place":
+                if held_by is None and released_by is None:
+                    self.report(here, "place with no earlier select-grasp: the robot would hold nothing", step=step)
+                elif held_by is None:
+                    problem = f"place after step {released_by!r} let go of the object: the robot would hold nothing"
                     self.report(here, problem, step=step)
                 held_by, released_by = None, step_id or "?"
             elif action == "gripper" and getattr(step, "command", None) == "open" and held_by is not None:
                 held_by, released_by = None, step_id or "?"
-            for kind in _PLUGIN_FIELDS.get(action, ()):
-                self.check_plugin_name(kind, getattr(step, kind, None), here + (kind,), step)
             if isinstance(action, str):
                 seen.add(action)
-        return self.errors
 
     def check_grasps_reference(self, i: int, step: Any) -> None:
         ref = getattr(step, "grasps", None)

@@ -73,6 +73,34 @@ CASES = [
     Case("duplicate-key", "duplicate key in one mapping (first at line 6)", 7, 5, "look", "target"),
     # An empty file.
     Case("empty", "the file is empty", 1, 1),
+    # A key that is a list.
+    Case("key-not-name", "a key must be a plain name", 6, 5, "look"),
+    # An item of steps that is a word, not a mapping.
+    Case("step-not-mapping", "a step must be a mapping with 'id' and 'action'", 6, 5, None, "segment"),
+    # No steps at all.
+    Case("empty-steps", "'steps' needs at least one step", 3, 8, None, []),
+    # An empty name.
+    Case("empty-name", "'name' must not be empty", 2, 7, None, ""),
+    # An id with spaces.
+    Case("bad-step-id", "a step id may contain only letters, digits", 4, 9, "look at table", "look at table"),
+    # A number beyond its bound.
+    Case("out-of-range", "'max_attempts' should be at most 20", 14, 19, "pick", 50),
+    # segment before any look: pointed at the step.
+    Case("segment-without-look", "segment with no earlier look step", 4, 5, "seg"),
+    # generate-grasps before any segment.
+    Case("generate-without-segment", "generate-grasps with no earlier segment step", 6, 5, "box-grasps"),
+    # move-arm relative to a landmark before any segment: pointed at the landmark.
+    Case("landmark-without-segment", "move-arm relative to a landmark with no earlier segment step", 8, 18,
+         "above-box"),
+    # strategy 'demonstrated' with no recorded grasp: pointed at the strategy.
+    Case("demonstrated-without-grasp", "strategy 'demonstrated' needs the recorded grasp", 14, 15, "pick",
+         "demonstrated"),
+    # place relative to the robot without a position: pointed at relative_to.
+    Case("place-without-position", "place relative to 'robot' needs 'position_m' ([x, y, z], metres)", 16, 18, "put"),
+    # place after the gripper let go: the hand is empty again.
+    Case("place-after-release", "place after step 'drop' let go of the object", 17, 5, "put"),
+    # A second select-grasp while the first object is still held.
+    Case("select-while-holding", "select-grasp while the hand holds the object of step 'pick'", 14, 5, "pick-again"),
 ]  # fmt: skip
 
 
@@ -141,41 +169,6 @@ def test_default_plugin_that_is_not_installed_is_reported_at_the_step_using_it()
     assert (err.line, err.step_id, err.value, tuple(err.choices)) == (5, "seg", "euclidean", ("oracle",)), (
         f"expected line 5, step 'seg', value 'euclidean', choices ('oracle',); got {err.message()}"
     )
-
-
-@pytest.mark.parametrize(
-    "text, expected",
-    [
-        # A mapping that is not a step.
-        ("steps:\n  - just-a-word\n", "a step must be a mapping with 'id' and 'action'"),
-        # A steps list with nothing in it.
-        ("steps: []\n", "'steps' needs at least one step"),
-        # strategy 'demonstrated' without the recorded grasp.
-        ("steps:\n  - {id: l, action: look}\n  - {id: s, action: segment}\n"
-         "  - {id: g, action: generate-grasps, object: {dimensions_m: [1, 1, 1], color_lab: [1, 1, 1]}}\n"
-         "  - {id: p, action: select-grasp, grasps: g, strategy: demonstrated}\n",
-         "strategy 'demonstrated' needs the recorded grasp"),
-        # place on the table without a position.
-        ("steps:\n  - {id: l, action: look}\n  - {id: s, action: segment}\n"
-         "  - {id: g, action: generate-grasps, object: {dimensions_m: [1, 1, 1], color_lab: [1, 1, 1]}}\n"
-         "  - {id: p, action: select-grasp, grasps: g}\n  - {id: put, action: place}\n",
-         "place relative to 'table' needs 'position_m'"),
-        # segment before anything was looked at.
-        ("steps:\n  - {id: s, action: segment}\n", "segment with no earlier look step"),
-        # A bad step id.
-        ("steps:\n  - {id: 'a b', action: look}\n", "a step id may contain only letters, digits"),
-        # A number out of range.
-        ("steps:\n  - {id: l, action: look}\n  - {id: s, action: segment}\n"
-         "  - {id: g, action: generate-grasps, object: {dimensions_m: [1, 1, 1], color_lab: [1, 1, 1], threshold: 0}}\n",
-         "'object.threshold' should be greater than 0"),
-    ],
-)  # fmt: skip
-def test_more_error_messages(text, expected):
-    with pytest.raises(ProgramValidationError) as info:
-        parse_program("version: 1\nname: t\n" + text, file="t.yaml")
-    problems = [e.problem for e in info.value.errors]
-    assert any(expected in p for p in problems), f"expected a problem containing {expected!r}, got {problems}"
-    assert all(e.line is not None for e in info.value.errors), "expected every error to carry a line"
 
 
 def test_missing_file_is_a_validation_error():
