@@ -30,7 +30,7 @@ from pydantic import BaseModel, TypeAdapter, ValidationError
 from pbd.atomic import atomic_write_text
 from pbd.errors import ProgramError, ProgramValidationError
 from pbd.program import PROGRAM_VERSION, Program
-from pbd.schema_errors import STEP_MODELS, step_id_at, translate
+from pbd.schema_errors import STEP_MODELS, step_id_at, translate, version_error
 from pbd.source_map import Path, SourceMap, is_empty, read_yaml
 from pbd.validation import INVALID, check_program
 
@@ -58,20 +58,14 @@ def parse_program(text: str, file: str = "<string>", known_plugins: KnownPlugins
     """Validate the YAML ``text`` of a program; ``file`` names it in error messages."""
     data, positions, problems = read_yaml(text, file)
     errors = [_with_step_id(err, path, data) for path, err in problems]
-    if is_empty(data) or (data is None and not errors):
-        errors.append(ProgramError("the file is empty; a program needs at least 'version', 'name' and 'steps'",
-                                   file=file, line=1, column=1))  # fmt: skip
-    elif data is not None and not isinstance(data, dict):
-        kind = "a list" if isinstance(data, list) else f"a single value ({data!r})"
-        errors.append(positions.error((), f"the top level must be a mapping with 'version', 'name' and 'steps', not {kind}"))
-    if errors and not isinstance(data, dict):
+    if not isinstance(data, dict):
+        if data is not None or not errors:  # (None with errors: text that is not YAML)
+            errors.append(_not_a_program(data, positions))
         raise ProgramValidationError(file, _sorted(errors))
     version = data.get("version")
     if isinstance(version, int) and not isinstance(version, bool) and version != PROGRAM_VERSION:
         # another version's file: its other keys may mean something else, so say only this
-        errors.append(positions.error(("version",), f"unsupported program version; this software reads version "
-                                      f"{PROGRAM_VERSION}", value=version, choices=[PROGRAM_VERSION]))  # fmt: skip
-        raise ProgramValidationError(file, _sorted(errors))
+        raise ProgramValidationError(file, _sorted(errors + [version_error(positions, data)]))
     try:
         program = Program.model_validate(data)
     except ValidationError as exc:
@@ -93,12 +87,18 @@ def save_program(program: Program, path: str | os.PathLike) -> None:
 
 def dump_program(program: Program) -> str:
     """The YAML text of ``program``: no defaults, the user's key order, flow lists for tuples."""
-    return yaml.dump(
-        _plain(program), Dumper=_Dumper, sort_keys=False, allow_unicode=True, default_flow_style=False, width=4096
-    )
+    return yaml.dump(_plain(program), Dumper=_Dumper, sort_keys=False, allow_unicode=True, width=4096)
 
 
 # --- loading helpers ---------------------------------------------------------------------------
+
+
+def _not_a_program(data: Any, positions: SourceMap) -> ProgramError:
+    if is_empty(data) or data is None:
+        problem = "the file is empty; a program needs at least 'version', 'name' and 'steps'"
+        return ProgramError(problem, file=positions.file, line=1, column=1)
+    kind = "a list" if isinstance(data, list) else f"a single value ({data!r})"
+    return positions.error((), f"the top level must be a mapping with 'version', 'name' and 'steps', not {kind}")
 
 
 def _with_step_id(err: ProgramError, path: Path, data: Any) -> ProgramError:

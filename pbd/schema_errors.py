@@ -71,6 +71,12 @@ def step_id_at(data: Any, path: Path) -> str | None:
     return step_id if isinstance(step_id, str) and step_id else None
 
 
+def version_error(positions: SourceMap, data: dict) -> ProgramError:
+    """The error for a ``version`` other than the one this software reads."""
+    problem = f"unsupported program version; this software reads version {PROGRAM_VERSION}"
+    return positions.error(("version",), problem, value=data.get("version"), choices=[PROGRAM_VERSION])
+
+
 def _one(err: dict, data: Any, positions: SourceMap) -> ProgramError | None:
     kind, loc = err["type"], tuple(err["loc"])
 
@@ -88,7 +94,8 @@ def _one(err: dict, data: Any, positions: SourceMap) -> ProgramError | None:
     path, name = where.path, _display(where.path)
     value = _shown(_get(data, path, err.get("input")))
     if where.folded:
-        return at(path, f"{name} should be {describe(where.annotation)}", value=value, choices=_literals(where.annotation))
+        expected = describe(where.annotation)
+        return at(path, f"{name} should be {expected}", value=value, choices=_literals(where.annotation))
     if kind == "extra_forbidden":
         return at(path, f"unknown key in {_noun(where.model, path[:-1], data)}", "key", value=path[-1],
                   choices=where.model.schema_key_order() if where.model else ())  # fmt: skip
@@ -99,8 +106,7 @@ def _one(err: dict, data: Any, positions: SourceMap) -> ProgramError | None:
     if kind == "missing":
         return at(path[:-1], f"missing required key {path[-1]!r} in {_noun(where.model, path[:-1], data)}")
     if path == ("version",):
-        return at(path, f"unsupported program version; this software reads version {PROGRAM_VERSION}",
-                  value=value, choices=[PROGRAM_VERSION])  # fmt: skip
+        return version_error(positions, data)
     if kind == "literal_error":
         return at(path, f"unknown value for {name}", value=value, choices=_literals(where.annotation))
     if kind == "too_short" and path == ("steps",):
@@ -204,7 +210,9 @@ def describe(annotation: Any) -> str:
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         required = [n for n, f in annotation.model_fields.items() if f.is_required()]
         noun = "a landmark" if annotation.__name__ == "Landmark" else "a mapping"
-        return f"{noun} with {' and '.join(required)}" if required else f"{noun} of {', '.join(annotation.model_fields)}"
+        if required:
+            return f"{noun} with {' and '.join(required)}"
+        return f"{noun} of {', '.join(annotation.model_fields)}"
     return getattr(annotation, "__name__", str(annotation))
 
 

@@ -109,8 +109,10 @@ def _syntax_error(exc: yaml.MarkedYAMLError, file: str) -> ProgramError:
     mark = exc.problem_mark or exc.context_mark
     problem = exc.problem or "syntax error"
     if exc.context:
-        where = exc.context_mark
-        started = f" (started at line {where.line + 1}, column {where.column + 1})" if where and mark and where.line != mark.line else ""
+        start = exc.context_mark
+        started = ""
+        if start and mark and start.line != mark.line:  # e.g. where an unclosed bracket opened
+            started = f" (started at line {start.line + 1}, column {start.column + 1})"
         problem = f"{exc.context}{started}, {problem}"
     line, column = (mark.line + 1, mark.column + 1) if mark else (None, None)
     return ProgramError(f"YAML syntax error: {problem}", file=file, line=line, column=column)
@@ -172,7 +174,8 @@ class _Builder:
 
     def _report_at(self, node: yaml.Node, path: Path, problem: str, **fields: Any) -> None:
         line, column = _position(node)
-        self.problems.append((path, ProgramError(problem, file=self.positions.file, line=line, column=column, **fields)))
+        error = ProgramError(problem, file=self.positions.file, line=line, column=column, **fields)
+        self.problems.append((path, error))
 
     def _key(self, key_node: yaml.Node, report: bool = False, path: Path = ()) -> str | None:
         """A key as the text the user wrote (so ``1:`` and ``yes:`` stay '1' and 'yes')."""

@@ -55,7 +55,10 @@ def test_every_schema_model_has_a_section():
 
 @pytest.mark.parametrize(
     "model, field",
-    [(m, f) for m in MODEL_SECTIONS for f in m.model_fields if not (m in STEP_MODELS.values() and f in COMMON_STEP_FIELDS)],
+    [
+        (m, f) for m in MODEL_SECTIONS for f in m.model_fields
+        if not (m in STEP_MODELS.values() and f in COMMON_STEP_FIELDS)
+    ],
     ids=lambda v: v.__name__ if isinstance(v, type) else v,
 )  # fmt: skip
 def test_field_is_documented_in_its_section(model, field):

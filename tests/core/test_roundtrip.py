@@ -46,8 +46,8 @@ def test_saved_text_keeps_the_users_key_order_and_style():
     assert "  - strategy: demonstrated\n    grasps: box\n    action: select-grasp\n    id: pick\n" in text, (
         "expected the select-grasp keys in the written order"
     )
-    assert "      orientation_xyzw: [0.0, 0.7071067811865476, 0.0, 0.7071067811865476]\n" \
-           "      position_m: [0.0, 0.0, 0.05]\n" in text, "expected the nested block mapping in the written order"  # fmt: skip
+    nested = "      orientation_xyzw: [0.0, 0.7071067811865476, 0.0, 0.7071067811865476]\n      position_m: [0.0, 0.0, 0.05]\n"
+    assert nested in text, "expected the nested block mapping in the written order"
 
 
 def test_saved_text_omits_defaults():
