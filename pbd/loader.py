@@ -197,7 +197,8 @@ class _FlowMap(dict):
 
 
 def _plain(value: Any) -> Any:
-    """Models to ordered dicts without defaults, tuples to flow lists; scalars unchanged."""
+    """Models to ordered dicts, tuples to flow lists; scalars unchanged. A field at its default is left
+    out unless the user wrote it (a key the file had stays, so saving never drops what a user typed)."""
     if isinstance(value, BaseModel):
         fields = type(value).model_fields
         order = [k for k in (value._key_order or ()) if k in fields]
@@ -205,7 +206,8 @@ def _plain(value: Any) -> Any:
         out = _FlowMap() if value._flow_style else {}
         for name in order:
             item = getattr(value, name)
-            if name not in _ALWAYS_WRITTEN and not fields[name].is_required():
+            written = name in (value._key_order or ())
+            if name not in _ALWAYS_WRITTEN and not written and not fields[name].is_required():
                 if item == fields[name].get_default(call_default_factory=True):
                     continue
             out[name] = _plain(item)

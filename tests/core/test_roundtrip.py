@@ -38,7 +38,7 @@ def test_saved_text_keeps_the_users_key_order_and_style():
     # key-order.yaml puts 'name' first, 'version' last, 'action' before 'id', and a flow-style landmark.
     text = dump_program(load_program(VALID / "key-order.yaml"))
     top = [line.split(":")[0] for line in text.splitlines() if line and not line.startswith(" ")]
-    assert top == ["name", "steps", "version"], f"expected the top-level keys in the file's order, got {top}"
+    assert top == ["name", "steps", "version", "description"], f"expected the top-level keys in the file's order, got {top}"
     assert "  - action: look\n    id: look\n" in text, "expected 'action' before 'id' as written"
     assert "  - object: {color_lab: [45.5, 30.25, 12.125], dimensions_m: [0.12, 0.09, 0.1]}\n" in text, (
         "expected the landmark kept in flow style with its keys in the written order"
@@ -50,11 +50,14 @@ def test_saved_text_keeps_the_users_key_order_and_style():
     assert nested in text, "expected the nested block mapping in the written order"
 
 
-def test_saved_text_omits_defaults():
-    # key-order.yaml spells out defaults: description "", max_attempts 3, relative_to table.
+def test_saved_text_keeps_written_defaults_and_omits_unwritten_ones():
+    # key-order.yaml spells out defaults: description "", max_attempts 3, relative_to table. A user who
+    # typed them keeps them; defaults nobody wrote (the look's target aside) are not added.
     text = dump_program(load_program(VALID / "key-order.yaml"))
-    for default in ("description:", "max_attempts:", "relative_to:"):
-        assert default not in text, f"expected {default!r} (a default value) to be left out"
+    for written in ("description:", "max_attempts: 3", "relative_to: table"):
+        assert written in text, f"expected {written!r}, written by the user, to be kept"
+    for unwritten in ("plugins:", "scene:", "yaw_rad:", "offset_m:"):
+        assert unwritten not in text, f"expected {unwritten!r} (a default nobody wrote) to be left out"
     assert "strategy: demonstrated" in text, "expected a non-default value to be written"
 
 
