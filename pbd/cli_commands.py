@@ -26,11 +26,10 @@ def add_core_commands(commands: argparse._SubParsersAction, bench: argparse._Sub
     p = commands.add_parser("plugins", help="list installed plugins by kind")
     p.set_defaults(func=list_plugins)
 
-    try:
-        from pbd import bench_segment
-    except ImportError:  # lands with the segmentation benchmark
-        return
+    from pbd import bench_rank, bench_segment
+
     bench_segment.add_parser(bench)
+    bench_rank.add_parser(bench)
 
 
 def known_plugins() -> dict[str, list[str]]:
