@@ -12,9 +12,9 @@ steps:
   - id: box-grasps
     action: generate-grasps
     object:
-      dimensions_m: [0.12, 0.05, 0.05]
-      color_lab: [46.0, 66.0, 48.0]
-      position_m: [0.65, 0.12, 0.79]
+      dimensions_m: [0.115, 0.07, 0.068]
+      color_lab: [36.1, 56.7, 42.1]
+      position_m: [0.65, 0.119, 0.793]
   - id: pick
     action: select-grasp
     grasps: box-grasps
