@@ -1,0 +1,126 @@
+"""The Textual app: where the screens are opened from, the robot thread, and how errors are shown.
+
+Kept thin: each area of work is a screen in :mod:`tui.screens`; what they work on lives in
+:mod:`tui.services`.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from pathlib import Path
+from typing import Iterable
+
+from textual.app import App, SystemCommand
+from textual.binding import Binding
+from textual.screen import Screen
+
+from pbd.errors import PbdError
+from pbd.plugin_types import KINDS
+from tui.services.robot_thread import RobotThread
+
+
+class PbdApp(App):
+    """``pbd tui``: the library, demonstrations, the program editor and runs."""
+
+    TITLE = "pbd"
+    SUB_TITLE = "Programming by Demonstration"
+    BINDINGS = [
+        Binding("f1,question_mark", "help", "Help"),
+        Binding("ctrl+q", "quit", "Quit", priority=True),
+    ]
+
+    def __init__(self, programs_dir: Path = Path("programs"), runs_dir: Path | None = Path("runs"), seed: int = 0,
+                 open_program: Path | None = None, registry=None, backend: str = "sim"):
+        super().__init__()
+        self.programs_dir = Path(programs_dir)
+        self.runs_dir = Path(runs_dir) if runs_dir is not None else None
+        self.seed = seed
+        self.open_program = open_program
+        self.backend = backend
+        self._plugin_registry = registry
+        self.robot_thread = RobotThread()
+
+    @property
+    def registry(self):
+        if self._plugin_registry is None:
+            from pbd.plugins import default_registry
+
+            self._plugin_registry = default_registry()
+        return self._plugin_registry
+
+    def known_plugins(self) -> dict[str, list[str]]:
+        return {kind: self.registry.names(kind) for kind in KINDS}
+
+    def on_mount(self) -> None:
+        from tui.screens.library import LibraryScreen
+
+        self.push_screen(LibraryScreen())
+        if self.open_program is not None:
+            self.open_editor(Path(self.open_program))
+
+    def on_unmount(self) -> None:
+        self.robot_thread.shutdown()
+
+    # -- navigation -------------------------------------------------------------------------------
+    def open_editor(self, path: Path) -> None:
+        from tui.screens.editor import EditorScreen
+        from tui.services.document import ProgramDocument
+
+        try:
+            document = ProgramDocument.open(path, self.known_plugins())
+        except PbdError as exc:
+            self.report(exc, f"open {path}")
+            return
+        self.push_screen(EditorScreen(document))
+
+    def open_demonstration(self, name: str, scene: str | None = None, plugins: dict | None = None) -> None:
+        from tui.screens.demonstrate import DemonstrateScreen
+
+        self.push_screen(DemonstrateScreen(name, scene=scene, plugins=plugins))
+
+    def open_run(self, path_or_document) -> None:
+        from tui.screens.run import RunScreen
+        from tui.services.document import ProgramDocument
+
+        document = path_or_document
+        if isinstance(path_or_document, Path):
+            try:
+                document = ProgramDocument.open(path_or_document, self.known_plugins())
+            except PbdError as exc:
+                self.report(exc, f"open {path_or_document}")
+                return
+        if document.program is None:
+            self.notify("The program has errors; fix them in the editor before running.", severity="error")
+            return
+        self.push_screen(RunScreen(document))
+
+    def action_help(self) -> None:
+        from tui.screens.help import HelpScreen
+
+        if not isinstance(self.screen, HelpScreen):
+            self.push_screen(HelpScreen(type(self.screen).__name__))
+
+    # -- errors -----------------------------------------------------------------------------------
+    def report(self, exc: BaseException, what: str = "") -> None:
+        """Show an error as a notification: what failed and why; never raise."""
+        if isinstance(exc, PbdError):
+            text = str(exc)
+        else:
+            text = f"{type(exc).__name__}: {exc}"
+        title = f"Could not {what}" if what else "Error"
+        self.notify(text, title=title, severity="error", timeout=10)
+
+    # -- command palette --------------------------------------------------------------------------
+    def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
+        """Every action bound on the current screen, plus the app's own."""
+        seen = set()
+        nodes = [screen] + [w for w in screen.query("*") if type(w).__module__.startswith("tui.")]
+        for node in nodes:
+            for binding in getattr(type(node), "BINDINGS", []):
+                if not isinstance(binding, Binding) or not binding.description or binding.action in seen:
+                    continue
+                seen.add(binding.action)
+                key = binding.key_display or binding.key.split(",")[0]
+                yield SystemCommand(binding.description, f"{type(node).__name__}: key {key}",
+                                    partial(node.run_action, binding.action))
+        yield from super().get_system_commands(screen)

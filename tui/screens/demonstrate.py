@@ -1,0 +1,332 @@
+"""Demonstrate: a live session with the robot. Look, segment, pick an object, choose among its ranked
+grasps, place it; every action is executed at once and appended to the program being recorded."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.screen import Screen
+from textual.widgets import Footer, Header, Static
+
+from pbd.program import PluginChoice
+from tui.messages import SceneClicked
+from tui.render.scene import pixel_point_m
+from tui.screens.confirm import ConfirmScreen
+from tui.screens.grasp_selection import GraspSelectionScreen
+from tui.screens.place import PlaceChoice, PlaceScreen
+from tui.screens.robot_work import RobotWork
+from tui.services import library
+from tui.services.demonstration import Demonstration
+from tui.services.robot_thread import RobotSession
+from tui.widgets.object_list import ObjectList
+from tui.widgets.plugin_bar import PluginBar, PluginChosen
+from tui.widgets.scene_view import SceneView
+from tui.widgets.step_list import StepList
+
+CURSOR_STEP_PX = 2.0
+"""Camera pixels the place cursor moves per arrow key (shift: four times as far)."""
+
+
+class DemonstrateScreen(RobotWork, Screen):
+    TITLE = "Demonstrate"
+    DEFAULT_CSS = """
+    DemonstrateScreen #side { width: 58; }
+    DemonstrateScreen #status { height: 1; padding: 0 1; background: $boost; }
+    DemonstrateScreen #next { height: auto; padding: 0 1; color: $text-muted; }
+    """
+    BINDINGS = [
+        Binding("l", "look", "Look"),
+        Binding("s", "segment", "Segment"),
+        Binding("g", "grasps", "Generate grasps"),
+        Binding("p", "place_cursor", "Place at cursor"),
+        Binding("P", "place_dialog", "Place at… / on object"),
+        Binding("ctrl+s", "save", "Save"),
+        Binding("escape", "leave", "Back"),
+        *[Binding(str(n), f"pick({n})", f"Pick object {n}", show=False) for n in range(1, 10)],
+        Binding("up", "cursor(0,-1)", "Cursor up", show=False),
+        Binding("down", "cursor(0,1)", "Cursor down", show=False),
+        Binding("left", "cursor(-1,0)", "Cursor left", show=False),
+        Binding("right", "cursor(1,0)", "Cursor right", show=False),
+        Binding("shift+up", "cursor(0,-4)", show=False),
+        Binding("shift+down", "cursor(0,4)", show=False),
+        Binding("shift+left", "cursor(-4,0)", show=False),
+        Binding("shift+right", "cursor(4,0)", show=False),
+        Binding("enter", "confirm", "Confirm", show=False),
+    ]
+
+    def __init__(self, name: str, scene: str | None = None, plugins: dict | None = None):
+        super().__init__()
+        self.program_name = name
+        self.scene = scene
+        self.plugins = {**PluginChoice().model_dump(), **(plugins or {})}
+        self.session: RobotSession | None = None
+        self.demo: Demonstration | None = None
+        self.placing = False
+        self.saved_path = None
+        self.saved_count = 0
+        self.notes: list[str] = []
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with Horizontal():
+            scene = SceneView("Press l to look at the table.", id="scene")
+            scene.border_title = "camera"
+            yield scene
+            with Vertical(id="side"):
+                yield PluginBar(self.app.known_plugins(), self.plugins, id="plugins")
+                objects = ObjectList(id="objects")
+                objects.border_title = "objects (1-9 or ↑↓ to pick)"
+                yield objects
+                steps = StepList(id="steps")
+                steps.border_title = f"recorded: {self.program_name}"
+                yield steps
+                yield Static(id="next")
+        yield Static(id="status")
+        yield Footer()
+
+    # -- session ----------------------------------------------------------------------------------
+    def on_mount(self) -> None:
+        self.sub_title = self.program_name
+        self._hint()
+        app = self.app
+        try:
+            backend = app.registry.get("backend", app.backend)
+        except Exception as exc:
+            app.report(exc, "start the robot")
+            return
+        self.session = RobotSession(backend, self.scene, app.seed)
+
+        def start():
+            robot = self.session.open()
+            return Demonstration(robot, app.registry, self.plugins, self.program_name, seed=app.seed)
+
+        self.in_robot("start the robot", start, self._started)
+
+    def _started(self, demo: Demonstration) -> None:
+        self.demo = demo
+        self.notify(f"The robot is ready ({self.app.backend}). Press l to look at the table.")
+
+    def on_unmount(self) -> None:
+        session = self.session
+        if session is not None:
+            self.app.robot_thread.submit(session.close)
+
+    def _ready(self) -> bool:
+        if self.demo is None:
+            self.notify("The robot is not ready yet.", severity="warning")
+            return False
+        return True
+
+    @property
+    def scene_view(self) -> SceneView:
+        return self.query_one(SceneView)
+
+    @property
+    def objects(self) -> ObjectList:
+        return self.query_one(ObjectList)
+
+    def _refresh(self) -> None:
+        demo = self.demo
+        rows = [(s.id, s.action, note, "ok") for s, note in zip(demo.steps, self.notes)]
+        self.query_one(StepList).show(rows)
+        self._hint()
+
+    def _hint(self) -> None:
+        demo = self.demo
+        if demo is None or demo.state.cloud is None:
+            text = "Next: l to look at the table."
+        elif demo.state.segmentation is None:
+            text = "Next: s to segment the scene into objects."
+        elif demo.state.held is None:
+            text = "Next: pick an object (1-9, ↑↓ or click), then g to generate grasps."
+        else:
+            text = "Next: p to place at the cursor (move it with the arrows or a click), or P to type a target."
+        if self.placing:
+            text = "Placing: move the cursor with the arrows (shift: faster) or click; Enter places, Escape cancels."
+        self.query_one("#next", Static).update(text)
+
+    def _record(self, summary: str) -> None:
+        self.notes.append(summary)
+        self._refresh()
+        self.notify(summary, title=f"recorded {self.demo.steps[-1].id}")
+
+    # -- actions ----------------------------------------------------------------------------------
+    def on_plugin_chosen(self, message: PluginChosen) -> None:
+        self.plugins[message.kind] = message.name
+        if self.demo is not None:
+            self.demo.executor.plugins[message.kind] = message.name
+
+    def action_look(self) -> None:
+        if self._ready():
+            self.in_robot("look at the table", self.demo.look, self._looked)
+
+    def _looked(self, summary: str) -> None:
+        state = self.demo.state
+        self.scene_view.show(state.cloud, None, selected=None, cursor_px=None, grasps=[], chosen=None)
+        self.objects.show(None)
+        self._record(summary)
+
+    def action_segment(self) -> None:
+        if self._ready():
+            self.in_robot("segment", self.demo.segment, self._segmented)
+
+    def _segmented(self, summary: str) -> None:
+        state = self.demo.state
+        self.objects.show(state.segmentation, state.up)
+        self.scene_view.show(state.cloud, state.segmentation, selected=self.objects.selected_id)
+        self._record(summary)
+
+    def action_pick(self, number: int) -> None:
+        if self.objects.select_id(number):
+            self.scene_view.set(selected=number)
+        else:
+            self.notify(f"There is no object {number}.", severity="warning")
+
+    def on_option_list_option_highlighted(self, event: ObjectList.OptionHighlighted) -> None:
+        if event.option_list is self.objects:
+            self.scene_view.set(selected=self.objects.selected_id)
+
+    def on_option_list_option_selected(self, event: ObjectList.OptionSelected) -> None:
+        if event.option_list is self.objects:
+            self.action_grasps()
+
+    def on_scene_clicked(self, message: SceneClicked) -> None:
+        if self.placing:
+            self.scene_view.set(cursor_px=(message.u, message.v))
+        elif message.segment_id is not None:
+            self.action_pick(message.segment_id)
+
+    def action_grasps(self) -> None:
+        if not self._ready():
+            return
+        number = self.objects.selected_id
+        if number is None:
+            self.notify("Segment first, then pick an object.", severity="warning")
+            return
+        self.in_robot(f"generate grasps for object {number}", lambda: self.demo.generate_grasps(number),
+                      self._show_grasps)
+
+    def _show_grasps(self, pending) -> None:
+        state = self.demo.state
+        for warning in pending.grasp_set.warnings:
+            self.notify(warning, severity="warning")
+        screen = GraspSelectionScreen(state.cloud, state.segmentation, pending.grasp_set)
+        self.app.push_screen(screen, self._grasp_chosen)
+
+    def _grasp_chosen(self, choice: int | None) -> None:
+        if choice is None:
+            self.demo.cancel_grasps()
+            self.notify("No grasp selected; nothing recorded.")
+            return
+        grasp = self.demo.pending.grasp_set.ranked[choice].grasp
+        self.in_robot(f"execute grasp {choice + 1}", lambda: self.demo.select_grasp(choice),
+                      lambda summary: self._grasped(summary, grasp), lambda exc: self.demo.cancel_grasps())
+
+    def _grasped(self, summary: str, grasp) -> None:
+        self.notes.append("(object landmark recorded)")
+        self.scene_view.set(chosen=grasp)
+        self._record(summary)
+
+    # -- placing ----------------------------------------------------------------------------------
+    def action_place_cursor(self) -> None:
+        if not self._ready() or self.demo.state.cloud is None:
+            return
+        if self.demo.state.held is None:
+            self.notify("The hand holds nothing: pick an object and select a grasp first.", severity="warning")
+            return
+        if not self.placing:
+            h, w = self.demo.state.cloud.shape
+            self.placing = True
+            self.scene_view.set(cursor_px=(w / 2, h * 0.6))
+            self.set_focus(None)  # the arrows now move the cursor
+            self._hint()
+        else:
+            self.action_confirm()
+
+    def action_cursor(self, dx: int, dy: int) -> None:
+        if not self.placing:
+            objects = self.objects
+            if dy and objects.option_count:  # arrows pick objects when not placing
+                objects.highlighted = ((objects.highlighted or 0) + (1 if dy > 0 else -1)) % objects.option_count
+            return
+        u, v = self.scene_view.cursor_px
+        h, w = self.demo.state.cloud.shape
+        self.scene_view.set(cursor_px=(min(max(u + dx * CURSOR_STEP_PX, 0), w - 1),
+                                       min(max(v + dy * CURSOR_STEP_PX, 0), h - 1)))
+        point = pixel_point_m(self.demo.state.cloud, self.scene_view.cursor_px)
+        if point is not None:
+            self.set_status(f"cursor at ({point[0]:.2f}, {point[1]:.2f}, {point[2]:.2f}) m")
+
+    def action_confirm(self) -> None:
+        if not self.placing:
+            return
+        point = pixel_point_m(self.demo.state.cloud, self.scene_view.cursor_px)
+        if point is None:
+            self.notify("Nothing under the cursor: move it onto the table.", severity="warning")
+            return
+        self._place(PlaceChoice("table", xy_m=(float(point[0]), float(point[1]))))
+
+    def action_place_dialog(self) -> None:
+        if not self._ready():
+            return
+        if self.demo.state.held is None:
+            self.notify("The hand holds nothing: pick an object and select a grasp first.", severity="warning")
+            return
+        ids = [s.id for s in self.demo.state.segmentation.segments] if self.demo.state.segmentation else []
+        self.app.push_screen(PlaceScreen(ids), lambda choice: choice and self._place(choice))
+
+    def _place(self, choice: PlaceChoice) -> None:
+        self.placing = False
+        if choice.relative_to == "table":
+            fn, what = (lambda: self.demo.place_on_table(choice.xy_m)), "place on the table"
+        else:
+            fn, what = (lambda: self.demo.place_on_object(choice.segment_id, choice.offset_m)), \
+                f"place relative to object {choice.segment_id}"
+        self.in_robot(what, fn, self._placed, lambda exc: self._hint())
+
+    def _placed(self, summary: str) -> None:
+        self.scene_view.set(cursor_px=None, chosen=None)
+        self._record(summary)
+        self.notify("Look again (l) to see where it landed, pick another object, or ctrl+s to save.")
+
+    # -- saving and leaving -----------------------------------------------------------------------
+    def action_save(self) -> None:
+        if self.demo is None or not self.demo.steps:
+            self.notify("Nothing recorded yet.", severity="warning")
+            return
+        path = library.program_path(self.app.programs_dir, self.program_name)
+        if path.exists() and path != self.saved_path:
+            self.app.push_screen(ConfirmScreen(f"{path} exists. Replace it with this demonstration?",
+                                               yes="Replace", no="Keep"),
+                                 lambda yes: yes and self._save(path))
+        else:
+            self._save(path)
+
+    def _save(self, path) -> None:
+        from pbd.loader import save_program
+
+        try:
+            program = self.demo.program(self.program_name, scene=self.scene)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            save_program(program, path)
+        except Exception as exc:
+            self.app.report(exc, f"save {path}")
+            return
+        self.saved_path = path
+        self.saved_count = len(program.steps)
+        self.notify(f"Saved {len(program.steps)} steps to {path}. Escape returns to the library.",
+                    title="saved")
+
+    def action_leave(self) -> None:
+        if self.placing:
+            self.placing = False
+            self.scene_view.set(cursor_px=None)
+            self._hint()
+            return
+        unsaved = self.demo is not None and len(self.demo.steps) != self.saved_count
+        if unsaved:
+            self.app.push_screen(ConfirmScreen("Leave without saving the recorded steps?", yes="Leave", no="Stay"),
+                                 lambda yes: yes and self.dismiss())
+        else:
+            self.dismiss()

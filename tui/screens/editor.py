@@ -1,0 +1,189 @@
+"""Adapt: edit a program's steps (reorder, delete, copy, insert, fields, reference frames, plugins),
+with undo and redo, validated by the loader as you go; save writes the file atomically in the user's
+key order."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.screen import Screen
+from textual.widgets import Footer, Header, Static
+
+from tui.screens.action_picker import ActionPickerScreen
+from tui.screens.confirm import ConfirmScreen
+from tui.services.document import ProgramDocument
+from tui.widgets.plugin_bar import PluginBar, PluginChosen
+from tui.widgets.step_form import FieldCommitted, StepForm
+from tui.widgets.step_list import StepList
+
+
+class EditorScreen(Screen):
+    TITLE = "Adapt"
+    DEFAULT_CSS = """
+    EditorScreen #left { width: 2fr; }
+    EditorScreen StepForm { width: 3fr; }
+    EditorScreen #problems { height: auto; max-height: 8; padding: 0 1; }
+    EditorScreen #problems.-bad { color: $error; border-top: solid $error; }
+    EditorScreen #about { height: auto; padding: 0 1; color: $text-muted; }
+    """
+    BINDINGS = [
+        Binding("ctrl+s", "save", "Save"),
+        Binding("ctrl+z", "undo", "Undo"),
+        Binding("ctrl+y", "redo", "Redo"),
+        Binding("i", "insert", "Insert step"),
+        Binding("c", "copy", "Copy step"),
+        Binding("x,delete", "delete", "Delete step"),
+        Binding("K,ctrl+up", "move(-1)", "Move up"),
+        Binding("J,ctrl+down", "move(1)", "Move down"),
+        Binding("e", "edit", "Edit fields"),
+        Binding("r", "run", "Run"),
+        Binding("escape", "leave", "Back"),
+    ]
+
+    def __init__(self, document: ProgramDocument):
+        super().__init__()
+        self.document = document
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with Horizontal():
+            with Vertical(id="left"):
+                yield Static(id="about")
+                plugins = self.document.data.get("plugins") or {}
+                from pbd.program import PluginChoice
+
+                yield PluginBar(self.app.known_plugins(), {**PluginChoice().model_dump(), **plugins}, id="plugins")
+                steps = StepList(id="steps")
+                steps.border_title = "steps (i insert, c copy, x delete, K/J move)"
+                yield steps
+            yield StepForm(id="form")
+        yield Static(id="problems")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self._refresh(select=0)
+        self.query_one(StepList).focus()
+
+    @property
+    def index(self) -> int | None:
+        return self.query_one(StepList).highlighted
+
+    def _refresh(self, select: int | None = None) -> None:
+        doc = self.document
+        self.sub_title = f"{doc.name}{' (modified)' if doc.dirty else ''}"
+        self.query_one("#about", Static).update(
+            f"[b]{doc.name}[/b] · {doc.path or 'not saved'} · scene {doc.data.get('scene') or '(backend default)'}\n"
+            f"{doc.data.get('description') or ''}")
+        step_list = self.query_one(StepList)
+        rows = []
+        for step in doc.steps:
+            errors = doc.step_errors(step.get("id"))
+            rows.append((str(step.get("id")), str(step.get("action")), errors[0].problem if errors else "",
+                         "failed" if errors else ""))
+        step_list.show(rows)
+        if select is not None and rows:
+            step_list.highlighted = max(0, min(select, len(rows) - 1))
+        self.query_one(StepForm).load(doc, step_list.highlighted, self.app.known_plugins())
+        problems = self.query_one("#problems", Static)
+        if doc.errors:
+            lines = [f"✗ {e.message()}" for e in doc.errors[:6]]
+            if len(doc.errors) > 6:
+                lines.append(f"… and {len(doc.errors) - 6} more")
+            problems.update("\n".join(lines))
+        else:
+            problems.update("✓ the program is valid" + (" · ctrl+s saves" if doc.dirty else ""))
+        problems.set_class(bool(doc.errors), "-bad")
+
+    def on_option_list_option_highlighted(self, event: StepList.OptionHighlighted) -> None:
+        if isinstance(event.option_list, StepList):
+            self.query_one(StepForm).load(self.document, event.option_index, self.app.known_plugins())
+
+    def on_option_list_option_selected(self, event: StepList.OptionSelected) -> None:
+        if isinstance(event.option_list, StepList):
+            self.action_edit()
+
+    def on_field_committed(self, message: FieldCommitted) -> None:
+        self.document.set_step_field(message.index, message.key, message.value)
+        focused = self.focused.name if self.focused else None
+        self._refresh(select=message.index)
+        if focused:
+            self.call_after_refresh(self._refocus, focused)
+
+    def _refocus(self, name: str) -> None:
+        for widget in self.query_one(StepForm).query("Input, Select"):
+            if widget.name == name:
+                widget.focus()
+                return
+
+    def on_plugin_chosen(self, message: PluginChosen) -> None:
+        self.document.set_plugin(message.kind, message.name)
+        self._refresh(select=self.index)
+
+    # -- actions ----------------------------------------------------------------------------------
+    def action_edit(self) -> None:
+        inputs = self.query_one(StepForm).query("Input, Select")
+        if inputs:
+            inputs.first().focus()
+
+    def action_insert(self) -> None:
+        after = self.index if self.index is not None else -1
+
+        def chosen(action: str | None) -> None:
+            if action:
+                self._refresh(select=self.document.insert_step(after + 1, action))
+                self.notify(f"Inserted a {action} step; edit its fields on the right (e).")
+
+        self.app.push_screen(ActionPickerScreen(), chosen)
+
+    def action_copy(self) -> None:
+        if self.index is not None:
+            self._refresh(select=self.document.copy_step(self.index))
+
+    def action_delete(self) -> None:
+        if self.index is not None and self.document.steps:
+            step_id = self.document.steps[self.index].get("id")
+            self.document.delete_step(self.index)
+            self._refresh(select=self.index)
+            self.notify(f"Deleted step {step_id} (ctrl+z to undo).")
+
+    def action_move(self, delta: int) -> None:
+        if self.index is not None:
+            self._refresh(select=self.document.move_step(self.index, delta))
+
+    def action_undo(self) -> None:
+        if self.document.undo():
+            self._refresh(select=self.index)
+        else:
+            self.notify("Nothing to undo.")
+
+    def action_redo(self) -> None:
+        if self.document.redo():
+            self._refresh(select=self.index)
+        else:
+            self.notify("Nothing to redo.")
+
+    def action_save(self) -> None:
+        try:
+            path = self.document.save()
+        except Exception as exc:
+            self.app.report(exc, "save")
+            return
+        self._refresh(select=self.index)
+        self.notify(f"Saved {path}.", title="saved")
+
+    def action_run(self) -> None:
+        if self.document.program is None:
+            self.notify("Fix the errors below before running.", severity="error")
+            return
+        self.app.open_run(self.document)
+
+    def action_leave(self) -> None:
+        if self.focused is not None and self.focused.name and ":" in self.focused.name:
+            self.query_one(StepList).focus()
+            return
+        if self.document.dirty:
+            self.app.push_screen(ConfirmScreen("Discard the unsaved changes?", yes="Discard", no="Stay"),
+                                 lambda yes: yes and self.dismiss())
+        else:
+            self.dismiss()

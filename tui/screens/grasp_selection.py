@@ -1,0 +1,95 @@
+"""Grasp Selection: the picked object zoomed in, its ranked candidates drawn as arrows (the shaft along
+the wrist axis, the head at the grasped point), the ranker's best in green, the gripper drawn at the
+highlighted one. Enter returns the chosen index; Escape returns None."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.screen import Screen
+from textual.widgets import Footer, Header, Static
+
+from pbd.cloud import PointCloud
+from pbd.segment import Segmentation
+from pbd.state import GraspSet
+from tui.widgets.candidate_table import CandidateTable
+from tui.widgets.grasp_view import GraspView
+
+
+class GraspSelectionScreen(Screen[int | None]):
+    TITLE = "Grasp Selection"
+    DEFAULT_CSS = """
+    GraspSelectionScreen #side { width: 62; }
+    GraspSelectionScreen #about { height: auto; padding: 0 1; border: round $secondary; }
+    GraspSelectionScreen #legend { height: auto; padding: 0 1; color: $text-muted; }
+    """
+    BINDINGS = [
+        Binding("enter", "choose", "Select & execute", priority=True),
+        Binding("right,n", "move(1)", "Next"),
+        Binding("left,p", "move(-1)", "Previous"),
+        Binding("b", "best", "Best"),
+        Binding("escape", "cancel", "Cancel"),
+    ]
+
+    def __init__(self, cloud: PointCloud, segmentation: Segmentation | None, grasp_set: GraspSet):
+        super().__init__()
+        self.cloud, self.segmentation, self.grasp_set = cloud, segmentation, grasp_set
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with Horizontal():
+            view = GraspView(self.cloud, self.segmentation, self.grasp_set, id="grasps")
+            view.border_title = f"object #{self.grasp_set.segment.id}: {len(self.grasp_set.ranked)} candidates"
+            yield view
+            with Vertical(id="side"):
+                yield Static(id="about")
+                yield CandidateTable(self.grasp_set, id="candidates")
+                yield Static("green: the ranker's best · white: highlighted · cyan: the gripper · yellow: others\n"
+                             "↑↓ or ←→ move, b best, Enter select and execute, Escape cancel", id="legend")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.query_one(CandidateTable).focus()
+        self._show(0)
+
+    @property
+    def current(self) -> int:
+        return self.query_one(GraspView).current
+
+    def _show(self, index: int) -> None:
+        n = len(self.grasp_set.ranked)
+        if n == 0:
+            return
+        index %= n
+        self.query_one(GraspView).set_current(index)
+        table = self.query_one(CandidateTable)
+        if table.cursor_row != index:
+            table.move_cursor(row=index)
+        ranked = self.grasp_set.ranked[index]
+        p = ranked.grasp.position_m
+        self.query_one("#about", Static).update(
+            f"[b]candidate {index + 1} of {n}[/b]{' (the best)' if index == 0 else ''}\n"
+            f"score {ranked.score:.3f} from [b]{self.grasp_set.ranker}[/b] · sampler {self.grasp_set.sampler}\n"
+            f"grasp point ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m · metrics "
+            + " ".join(f"{m:.2f}" for m in ranked.metrics))
+
+    def on_data_table_row_highlighted(self, event: CandidateTable.RowHighlighted) -> None:
+        if event.cursor_row != self.current:
+            self._show(event.cursor_row)
+
+    def on_data_table_row_selected(self, event: CandidateTable.RowSelected) -> None:
+        self.dismiss(event.cursor_row)
+
+    def action_move(self, delta: int) -> None:
+        self._show(self.current + delta)
+
+    def action_best(self) -> None:
+        self._show(0)
+
+    def action_choose(self) -> None:
+        if self.grasp_set.ranked:
+            self.dismiss(self.current)
+
+    def action_cancel(self) -> None:
+        self.dismiss(None)

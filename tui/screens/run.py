@@ -1,0 +1,184 @@
+"""Run: the program, or one step, in the simulator with a chosen seed; live progress per step, the
+event log, the scene with the chosen grasp drawn, the outcome; stop at any moment (the robot is made
+safe, the program is not touched)."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.screen import Screen
+from textual.widgets import Footer, Header, Input, Label, Static
+
+from pbd.errors import RunStopped
+from pbd.events import RunFinished, RunStarted, StepFailed, StepFinished, StepStarted
+from tui.messages import RunEvent
+from tui.screens.robot_work import RobotWork
+from tui.services.document import ProgramDocument
+from tui.services.runner import ProgramRunner
+from tui.widgets.event_log import EventLog
+from tui.widgets.scene_view import SceneView
+from tui.widgets.step_list import StepList
+
+
+class RunScreen(RobotWork, Screen):
+    TITLE = "Run"
+    DEFAULT_CSS = """
+    RunScreen #left { width: 56; }
+    RunScreen #seedrow { height: 3; }
+    RunScreen #seedrow Label { padding: 1 1 0 1; width: auto; }
+    RunScreen #seed { width: 14; }
+    RunScreen #outcome { height: auto; padding: 0 1; text-style: bold; }
+    RunScreen #outcome.-ok { color: $success; }
+    RunScreen #outcome.-bad { color: $error; }
+    RunScreen #status { height: 1; padding: 0 1; background: $boost; }
+    """
+    BINDINGS = [
+        Binding("r", "run", "Run program"),
+        Binding("s", "run_step", "Run step"),
+        Binding("x", "stop", "Stop", priority=True),
+        Binding("escape", "leave", "Back"),
+    ]
+
+    def __init__(self, document: ProgramDocument):
+        super().__init__()
+        self.document = document
+        self.program = document.program
+        self.runner: ProgramRunner | None = None
+        self.status: dict[str, tuple[str, str]] = {}
+        self.running = False
+        self.outcome: RunFinished | None = None
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with Horizontal():
+            with Vertical(id="left"):
+                with Horizontal(id="seedrow"):
+                    yield Label("seed")
+                    yield Input(str(self.app.seed), id="seed", type="integer")
+                    yield Label("(r run all · s run the highlighted step · x stop)")
+                steps = StepList(id="steps")
+                steps.border_title = "progress"
+                yield steps
+                yield Static(id="outcome")
+            with Vertical():
+                scene = SceneView("The scene appears after the look step.", id="scene")
+                scene.border_title = "scene"
+                yield scene
+                log = EventLog(id="log")
+                log.border_title = "events"
+                yield log
+        yield Static(id="status")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.sub_title = self.program.name
+        self.runner = ProgramRunner(self.app.registry, self.app.backend, self.app.runs_dir,
+                                    lambda event: self.post_message(RunEvent(event)))
+        self._show_steps()
+        self.query_one(StepList).focus()
+
+    def on_unmount(self) -> None:
+        if self.runner is not None:
+            self.runner.stop()
+            self.app.robot_thread.submit(self.runner.close)
+
+    def _show_steps(self) -> None:
+        rows = [(s.id, s.action, *reversed(self.status.get(s.id, ("pending", "")))) for s in self.program.steps]
+        self.query_one(StepList).show([(i, a, note, st) for i, a, note, st in rows])
+
+    def _seed(self) -> int | None:
+        text = self.query_one("#seed", Input).value.strip()
+        try:
+            return int(text) if text else None
+        except ValueError:
+            self.notify(f"The seed must be a whole number, not {text!r}.", severity="error")
+            raise
+
+    # -- actions ----------------------------------------------------------------------------------
+    def action_run(self) -> None:
+        self._start(None)
+
+    def action_run_step(self) -> None:
+        index = self.query_one(StepList).highlighted
+        if index is None:
+            return
+        self._start(self.program.steps[index].id)
+
+    def _start(self, only: str | None) -> None:
+        if self.running:
+            self.notify("A run is in progress: x stops it.", severity="warning")
+            return
+        try:
+            seed = self._seed()
+        except ValueError:
+            return
+        if only is None:
+            self.status.clear()
+            self.query_one(EventLog).clear()
+            self.query_one(SceneView).show(None)
+        self._show_steps()
+        outcome = self.query_one("#outcome", Static)
+        outcome.update("running…")
+        outcome.remove_class("-ok", "-bad")
+        runner, program, file = self.runner, self.program, str(self.document.path or "")
+        fn = (lambda: runner.run(program, seed, file)) if only is None else (lambda: runner.run_step(program, only, seed))
+        self.running = self.in_robot("run" if only is None else f"run step {only}", fn, self._finished,
+                                     lambda exc: self._finished(None))
+
+    def action_stop(self) -> None:
+        if not self.running:
+            self.notify("Nothing is running.")
+            return
+        self.runner.stop()
+        self.set_status("■ stopping: the robot finishes its current motion, then is made safe…")
+
+    def _finished(self, finished: RunFinished | None) -> None:
+        self.running = False
+        if self.runner and self.runner.last_record_dir and finished is not None:
+            self.set_status(f"record: {self.runner.last_record_dir / 'record.json'}")
+
+    # -- events from the robot thread -------------------------------------------------------------
+    def on_run_event(self, message: RunEvent) -> None:
+        event = message.event
+        self.query_one(EventLog).add(event)
+        if isinstance(event, StepStarted):
+            self.status[event.step_id] = ("running", "")
+        elif isinstance(event, StepFinished):
+            self.status[event.step_id] = ("ok", event.summary)
+            self._show_scene(event.action)
+        elif isinstance(event, StepFailed):
+            stopped = isinstance(event.error, RunStopped)
+            self.status[event.step_id] = ("stopped" if stopped else "failed", str(event.error))
+        elif isinstance(event, RunFinished):
+            self.outcome = event
+            outcome = self.query_one("#outcome", Static)
+            if event.success:
+                outcome.update(f"✓ succeeded in {event.duration_s:.1f} s")
+            elif "stopped" in event.reason:
+                outcome.update(f"■ stopped after {event.duration_s:.1f} s; the robot was made safe")
+            else:
+                outcome.update(f"✗ failed: {event.reason}")
+            outcome.set_class(event.success, "-ok")
+            outcome.set_class(not event.success, "-bad")
+            if not event.success and "stopped" not in event.reason:
+                self.notify(event.reason, title="The run failed", severity="error", timeout=10)
+        elif isinstance(event, RunStarted):
+            pass
+        self._show_steps()
+
+    def _show_scene(self, action: str) -> None:
+        state = self.runner.state() if self.runner else None
+        if state is None or state.cloud is None:
+            return
+        chosen = next(iter(reversed(state.chosen.values())), None)
+        others = [r.grasp for gs in state.grasp_sets.values() for r in gs.ranked[:12]]
+        self.query_one(SceneView).show(state.cloud, state.segmentation, grasps=others,
+                                       chosen=chosen.grasp if chosen else None, selected=None, cursor_px=None)
+
+    def action_leave(self) -> None:
+        if self.running:
+            self.notify("A run is in progress: x stops it first.", severity="warning")
+            return
+        self.dismiss()
+

@@ -1,0 +1,1 @@
+"""What the screens work with, free of Textual: the library, documents, demonstrations, runs."""

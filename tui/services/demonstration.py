@@ -1,0 +1,144 @@
+"""A demonstration: the user's actions executed one by one on a live robot, each appended as a step.
+
+Every method runs an action with :class:`pbd.executor.StepExecutor` (so a demonstration does exactly
+what a replay will do) and appends the step only when the action succeeded. Methods run on the robot
+thread; they raise :class:`pbd.errors.PbdError` for anything the user should be told.
+
+Grasping is two calls: :meth:`generate_grasps` proposes ranked candidates (the step is pending), and
+:meth:`select_grasp` executes the user's choice, records the preference (the executor calls the
+``pbd_grasp_selected`` hook) and appends both steps, the select-grasp step carrying the demonstrated
+grasp in the object's frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbd.errors import PbdError, StepFailed
+from pbd.executor import StepExecutor, grasp_in_object_frame
+from pbd.landmark import landmark_from_segment
+from pbd.program import GenerateGraspsStep, LookStep, PlaceStep, Program, SegmentStep, SelectGraspStep
+from pbd.segment import Segment
+from pbd.state import GraspSet
+
+
+@dataclass
+class Pending:
+    """Candidates shown in the Grasp Selection panel, not yet a step."""
+
+    step: GenerateGraspsStep
+    grasp_set: GraspSet
+
+
+class Demonstration:
+    """The steps recorded so far and the executor that carried them out."""
+
+    def __init__(self, robot, registry, plugins: dict[str, str], program_name: str, seed: int = 0):
+        self.executor = StepExecutor(robot, registry, dict(plugins), chooser_source="user", seed=seed,
+                                     program_name=program_name)
+        self.steps: list = []
+        self.pending: Pending | None = None
+
+    @property
+    def state(self):
+        return self.executor.state
+
+    def _id(self, prefix: str) -> str:
+        taken = {s.id for s in self.steps} | ({self.pending.step.id} if self.pending else set())
+        if prefix not in taken and prefix in ("look", "segment"):
+            return prefix
+        n = 1
+        while f"{prefix}-{n}" in taken:
+            n += 1
+        return f"{prefix}-{n}"
+
+    def segment_by_id(self, segment_id: int) -> Segment:
+        seg = self.state.segmentation
+        if seg is None:
+            raise StepFailed("", "segment", "nothing is segmented yet: look and segment first")
+        for s in seg.segments:
+            if s.id == segment_id:
+                return s
+        raise StepFailed("", "segment", f"there is no object #{segment_id}; objects: "
+                         + ", ".join(str(s.id) for s in seg.segments))
+
+    # -- actions ----------------------------------------------------------------------------------
+    def look(self, target="table") -> str:
+        step = LookStep(id=self._id("look"), action="look", target=target)
+        summary, _ = self.executor.look(step)
+        self.steps.append(step)
+        return summary
+
+    def segment(self, segmenter: str | None = None) -> str:
+        step = SegmentStep(id=self._id("segment"), action="segment", segmenter=segmenter)
+        summary, _ = self.executor.segment(step)
+        self.steps.append(step)
+        return summary
+
+    def generate_grasps(self, segment_id: int) -> Pending:
+        if self.state.held is not None:
+            raise StepFailed("", "generate-grasps", "the hand holds an object: place it first")
+        segment = self.segment_by_id(segment_id)
+        mark = landmark_from_segment(segment, self.state.up)
+        step = GenerateGraspsStep(id=self._id("grasps"), action="generate-grasps", object=mark)
+        self.executor.generate_grasps(step)
+        grasp_set = self.state.grasp_sets[step.id]
+        if grasp_set.segment.id != segment_id:  # the landmark matched another object first
+            raise StepFailed(step.id, step.action, f"object #{segment_id}'s landmark matches object "
+                             f"#{grasp_set.segment.id} better; pick a more distinctive object")
+        self.pending = Pending(step, grasp_set)
+        return self.pending
+
+    def select_grasp(self, choice: int) -> str:
+        if self.pending is None:
+            raise StepFailed("", "select-grasp", "no candidates: generate grasps first")
+        grasp_step, grasp_set = self.pending.step, self.pending.grasp_set
+        step = SelectGraspStep(id=self._id("pick"), action="select-grasp", grasps=grasp_step.id)
+        summary, _ = self.executor.select_grasp(step, grasp_step, choice=choice)
+        ranked = grasp_set.ranked[choice]
+        step.demonstrated = grasp_in_object_frame(ranked.grasp, grasp_set.segment.points_m, self.state.up)
+        self.steps += [grasp_step, step]
+        self.pending = None
+        return summary
+
+    def cancel_grasps(self) -> None:
+        if self.pending is not None:
+            self.state.grasp_sets.pop(self.pending.step.id, None)
+        self.pending = None
+
+    def place_on_table(self, xy_m: tuple[float, float]) -> str:
+        step = PlaceStep(id=self._id("place"), action="place", relative_to="table",
+                         position_m=(round(float(xy_m[0]), 3), round(float(xy_m[1]), 3)))
+        return self._place(step)
+
+    def place_on_object(self, segment_id: int, offset_m=(0.0, 0.0, 0.0)) -> str:
+        segment = self.segment_by_id(segment_id)
+        held = self.state.held
+        if held is not None and held.segment.id == segment_id:
+            raise StepFailed("", "place", f"object #{segment_id} is the one in the hand")
+        step = PlaceStep(id=self._id("place"), action="place", relative_to=landmark_from_segment(segment, self.state.up),
+                         offset_m=tuple(round(float(v), 3) for v in offset_m))
+        return self._place(step)
+
+    def _place(self, step: PlaceStep) -> str:
+        if self.state.held is None:
+            raise StepFailed(step.id, step.action, "the hand holds nothing: select a grasp first")
+        summary, _ = self.executor.place(step)
+        self.steps.append(step)
+        return summary
+
+    def program(self, name: str, description: str = "", scene: str | None = None, plugins: dict | None = None) -> Program:
+        """The recorded steps as a program (raises when there are none)."""
+        if not self.steps:
+            raise StepFailed("", "save", "nothing recorded yet: look at the table first")
+        return Program(version=1, name=name, description=description, scene=scene,
+                       plugins=plugins or self.executor.plugins, steps=list(self.steps))
+
+
+def table_point_ok(point_m: np.ndarray | None) -> bool:
+    return point_m is not None and bool(np.isfinite(point_m).all())
+
+
+__all__ = ["Demonstration", "Pending", "PbdError", "table_point_ok"]

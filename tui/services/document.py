@@ -1,0 +1,204 @@
+"""A program being edited: its data in the user's key order, validated by the loader, with undo/redo.
+
+The document keeps the program as plain YAML data (what :func:`pbd.loader.dump_program` writes), so
+edits are small dict operations and key order survives. Every change is validated with
+:func:`pbd.loader.parse_program`, the loader's own checks and messages; an invalid document can be
+edited on but not saved.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pbd.errors import ProgramError, ProgramValidationError
+from pbd.loader import dump_program, parse_program, save_program
+from pbd.program import ACTIONS, Program
+
+TEMPLATES: dict[str, dict[str, Any]] = {
+    "look": {"action": "look", "target": "table"},
+    "segment": {"action": "segment"},
+    "generate-grasps": {"action": "generate-grasps",
+                        "object": {"dimensions_m": [0.1, 0.05, 0.05], "color_lab": [50.0, 0.0, 0.0]}},
+    "select-grasp": {"action": "select-grasp", "grasps": ""},
+    "place": {"action": "place", "relative_to": "table", "position_m": [0.7, 0.0]},
+    "move-arm": {"action": "move-arm", "relative_to": "base", "position_m": [0.6, 0.0, 1.0]},
+    "gripper": {"action": "gripper", "command": "open"},
+}
+"""What a newly inserted step of each action starts with."""
+
+HISTORY_LIMIT = 200
+
+
+class ProgramDocument:
+    def __init__(self, data: dict[str, Any], path: Path | None, known_plugins=None):
+        self.data = data
+        self.path = path
+        self.known_plugins = known_plugins
+        self._undo: list[dict] = []
+        self._redo: list[dict] = []
+        self.saved_data = copy.deepcopy(data)
+        self.errors: list[ProgramError] = []
+        self.program: Program | None = None
+        self.validate()
+
+    @classmethod
+    def from_program(cls, program: Program, path: Path | None, known_plugins=None) -> "ProgramDocument":
+        return cls(yaml.safe_load(dump_program(program)), path, known_plugins)
+
+    @classmethod
+    def open(cls, path: Path, known_plugins=None) -> "ProgramDocument":
+        """Raises ProgramValidationError when the file does not load."""
+        from pbd.loader import load_program
+
+        return cls.from_program(load_program(path, known_plugins), path, known_plugins)
+
+    # -- state ------------------------------------------------------------------------------------
+    @property
+    def steps(self) -> list[dict[str, Any]]:
+        return self.data.setdefault("steps", [])
+
+    @property
+    def dirty(self) -> bool:
+        return self.data != self.saved_data
+
+    @property
+    def name(self) -> str:
+        return str(self.data.get("name", ""))
+
+    def text(self, data: dict | None = None) -> str:
+        return yaml.safe_dump(self.data if data is None else data, sort_keys=False, allow_unicode=True, width=4096)
+
+    def check(self, data: dict) -> tuple[Program | None, list[ProgramError]]:
+        """Validate ``data`` as the loader would a file holding it."""
+        file = str(self.path) if self.path else "<program>"
+        try:
+            return parse_program(self.text(data), file=file, known_plugins=self.known_plugins), []
+        except ProgramValidationError as exc:
+            return None, list(exc.errors)
+
+    def validate(self) -> list[ProgramError]:
+        self.program, self.errors = self.check(self.data)
+        return self.errors
+
+    def step_errors(self, step_id: str | None) -> list[ProgramError]:
+        return [e for e in self.errors if e.step_id == step_id]
+
+    # -- history ----------------------------------------------------------------------------------
+    def change(self, new_data: dict) -> None:
+        """Make ``new_data`` the document's data, undoably."""
+        if new_data == self.data:
+            return
+        self._undo.append(copy.deepcopy(self.data))
+        del self._undo[:-HISTORY_LIMIT]
+        self._redo.clear()
+        self.data = new_data
+        self.validate()
+
+    def edited(self) -> dict:
+        """A copy of the data to change and hand to :meth:`change`."""
+        return copy.deepcopy(self.data)
+
+    def undo(self) -> bool:
+        if not self._undo:
+            return False
+        self._redo.append(self.data)
+        self.data = self._undo.pop()
+        self.validate()
+        return True
+
+    def redo(self) -> bool:
+        if not self._redo:
+            return False
+        self._undo.append(self.data)
+        self.data = self._redo.pop()
+        self.validate()
+        return True
+
+    # -- edits ------------------------------------------------------------------------------------
+    def unique_id(self, base: str, data: dict | None = None) -> str:
+        taken = {s.get("id") for s in (data or self.data).get("steps", []) if isinstance(s, dict)}
+        stem = base.rsplit("-copy", 1)[0] if "-copy" in base else base
+        if base not in taken:
+            return base
+        n = 1
+        while f"{stem}-{n}" in taken:
+            n += 1
+        return f"{stem}-{n}"
+
+    def move_step(self, index: int, delta: int) -> int:
+        data = self.edited()
+        steps = data["steps"]
+        target = index + delta
+        if not (0 <= index < len(steps) and 0 <= target < len(steps)):
+            return index
+        steps.insert(target, steps.pop(index))
+        self.change(data)
+        return target
+
+    def delete_step(self, index: int) -> None:
+        data = self.edited()
+        if 0 <= index < len(data["steps"]):
+            del data["steps"][index]
+            self.change(data)
+
+    def copy_step(self, index: int) -> int:
+        data = self.edited()
+        step = copy.deepcopy(data["steps"][index])
+        step["id"] = self.unique_id(f"{step.get('id', 'step')}-copy", data)
+        data["steps"].insert(index + 1, step)
+        self.change(data)
+        return index + 1
+
+    def insert_step(self, index: int, action: str) -> int:
+        if action not in ACTIONS:
+            raise ValueError(action)
+        data = self.edited()
+        step = {"id": self.unique_id(action.split("-")[0], data), **copy.deepcopy(TEMPLATES[action])}
+        if action == "select-grasp":
+            grasp_ids = [s.get("id") for s in data["steps"][:index] if s.get("action") == "generate-grasps"]
+            step["grasps"] = grasp_ids[-1] if grasp_ids else ""
+        data["steps"].insert(index, step)
+        self.change(data)
+        return index
+
+    def set_step_field(self, index: int, key: str, value: Any) -> None:
+        """Set (or with ``value`` None, remove) a field of a step, keeping the other keys' order."""
+        data = self.edited()
+        step = data["steps"][index]
+        if value is None:
+            step.pop(key, None)
+        else:
+            step[key] = value
+        self.change(data)
+
+    def set_plugin(self, kind: str, name: str) -> None:
+        data = self.edited()
+        data.setdefault("plugins", {})[kind] = name
+        self.change(data)
+
+    def set_top(self, key: str, value: Any) -> None:
+        data = self.edited()
+        if value is None:
+            data.pop(key, None)
+        else:
+            data[key] = value
+        self.change(data)
+
+    # -- saving -----------------------------------------------------------------------------------
+    def save(self, path: Path | None = None) -> Path:
+        """Write the program atomically (raises ProgramValidationError when it does not validate)."""
+        path = path or self.path
+        if path is None:
+            raise ValueError("no file to save to")
+        program, errors = self.check(self.data)
+        if program is None:
+            raise ProgramValidationError(str(path), errors)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        save_program(program, path)
+        self.path = path
+        self.saved_data = copy.deepcopy(self.data)
+        return path

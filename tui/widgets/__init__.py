@@ -1,0 +1,1 @@
+"""Widgets, one per file, each with its CSS beside it (``DEFAULT_CSS``)."""

@@ -1,0 +1,47 @@
+"""Choose the segmenter, sampler and ranker from the installed plugins."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.message import Message
+from textual.widgets import Label, Select
+
+
+@dataclass
+class PluginChosen(Message):
+    kind: str
+    name: str
+
+
+class PluginBar(Vertical):
+    DEFAULT_CSS = """
+    PluginBar { height: auto; padding: 0 1; }
+    PluginBar Horizontal { height: 1; }
+    PluginBar Label { width: 11; color: $text-muted; }
+    PluginBar Select { width: 1fr; }
+    """
+
+    def __init__(self, installed: dict[str, list[str]], chosen: dict[str, str], **kwargs):
+        super().__init__(**kwargs)
+        self.installed, self.chosen = installed, dict(chosen)
+
+    def compose(self) -> ComposeResult:
+        for kind in ("segmenter", "sampler", "ranker"):
+            names = list(self.installed.get(kind, []))
+            value = self.chosen.get(kind)
+            if value and value not in names:
+                names.append(value)  # keep showing a missing plugin; validation reports it
+            with Horizontal():
+                yield Label(kind)
+                yield Select([(n, n) for n in names], value=value if value else Select.NULL, allow_blank=not value,
+                             id=f"plugin-{kind}", compact=True)
+
+    def on_select_changed(self, event: Select.Changed) -> None:
+        event.stop()
+        kind = (event.select.id or "").removeprefix("plugin-")
+        if isinstance(event.value, str) and event.value != self.chosen.get(kind):
+            self.chosen[kind] = event.value
+            self.post_message(PluginChosen(kind, event.value))

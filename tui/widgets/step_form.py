@@ -1,0 +1,240 @@
+"""The form for one step: a field per schema field, validated as you type with the loader's checks.
+
+Text fields hold YAML (``[0.7, 0.1]``, ``table``, ``{dimensions_m: [...], color_lab: [...]}``); the
+reference frame / target object and per-step plugins are chosen from lists. A change is checked at
+each key press (the messages are the loader's) and applied to the document on Enter or when the
+field loses focus; the document keeps it undoable.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from dataclasses import dataclass
+from typing import Any
+
+import yaml
+from textual.app import ComposeResult
+from textual.containers import VerticalScroll
+from textual.message import Message
+from textual.widgets import Input, Label, Select, Static
+
+from pbd.schema_errors import STEP_MODELS
+from tui.services.document import ProgramDocument
+
+PLUGIN_FIELDS = {"segmenter": "segmenter", "sampler": "sampler", "ranker": "ranker"}
+DEFAULT = "(program default)"
+
+
+@dataclass
+class FieldCommitted(Message):
+    """The user finished editing ``key`` of the step at ``index`` (``value`` None: remove the key)."""
+
+    index: int
+    key: str
+    value: Any
+
+
+def yaml_text(value: Any) -> str:
+    if value is None:
+        return ""
+    text = yaml.safe_dump(value, default_flow_style=True, width=4096, sort_keys=False).strip()
+    return text.removesuffix("...").strip()
+
+
+def parse_text(text: str) -> Any:
+    """The YAML value typed in a field; '' removes the key. Raises ValueError with the YAML problem."""
+    if not text.strip():
+        return None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ValueError(f"not valid YAML: {problem}") from None
+
+
+def frame_choices(document: ProgramDocument, index: int, key: str, action: str) -> list[tuple[str, Any]]:
+    """What a step's ``relative_to`` / ``object`` may be set to: the fixed frames and the landmark of
+    every object the program names (from its generate-grasps and place steps)."""
+    fixed = {("place", "relative_to"): ["table", "robot"], ("move-arm", "relative_to"): ["base"]}.get((action, key), [])
+    choices: list[tuple[str, Any]] = [(f, f) for f in fixed]
+    for i, step in enumerate(document.steps):
+        if i == index:
+            continue
+        mark = step.get("object") if step.get("action") == "generate-grasps" else step.get("relative_to")
+        if isinstance(mark, dict):
+            dims = "×".join(f"{v * 100:.0f}" for v in mark.get("dimensions_m", []) if isinstance(v, (int, float)))
+            choices.append((f"object of step {step.get('id')} ({dims} cm)", mark))
+    return choices
+
+
+class StepForm(VerticalScroll):
+    DEFAULT_CSS = """
+    StepForm { border: round $secondary; border-title-align: left; padding: 0 1; }
+    StepForm .field { margin-top: 1; text-style: bold; }
+    StepForm .doc { color: $text-muted; }
+    StepForm .problem { color: $error; }
+    StepForm Input.-invalid { border: tall $error; }
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.document: ProgramDocument | None = None
+        self._problems: dict[str, Static] = {}
+        self._next_problems: dict[str, Static] = {}
+        self._rebuild_pending = False
+        self._lock = asyncio.Lock()
+        self.index: int | None = None
+        self.installed: dict[str, list[str]] = {}
+
+    def load(self, document: ProgramDocument, index: int | None, installed: dict[str, list[str]]) -> None:
+        """Show step ``index``; rebuilds happen one at a time, after the current refresh, so a burst of
+        highlight changes builds the form once."""
+        self.document, self.index, self.installed = document, index, installed
+        if not self._rebuild_pending:
+            self._rebuild_pending = True
+            self.call_after_refresh(self._rebuild)
+
+    async def _rebuild(self) -> None:
+        async with self._lock:
+            self._rebuild_pending = False
+            await self.remove_children()
+            widgets = self._widgets()
+            self._problems = {k: v for k, v in self._next_problems.items()}
+            await self.mount_all(widgets)
+            self.show_problems()
+
+    def _widgets(self) -> list:
+        document, index = self.document, self.index
+        self._next_problems = {}
+        if document is None or index is None or not (0 <= index < len(document.steps)):
+            self.border_title = "step"
+            return [Static("No step selected.")]
+        step = document.steps[index]
+        action = step.get("action")
+        model = STEP_MODELS.get(action)
+        self.border_title = f"step {index + 1}: {step.get('id')} ({action})"
+        widgets = []
+        if model is None:
+            widgets.append(Static(f"unknown action {action!r}: delete this step or fix it in the file"))
+        else:
+            if model.__doc__:
+                widgets.append(Static(model.__doc__.strip().splitlines()[0], classes="doc"))
+            for name, field in model.model_fields.items():
+                if name == "action":
+                    continue
+                widgets += self._field(document, index, step, action, name, field)
+        return widgets
+
+    def _field(self, document, index, step, action, name, field) -> list:
+        out = [Label(name + ("" if not field.is_required() else " (required)"), classes="field")]
+        doc = (field.description or "").replace("\n", " ")
+        value = step.get(name)
+        if name in PLUGIN_FIELDS and action in ("segment", "generate-grasps"):
+            names = list(self.installed.get(PLUGIN_FIELDS[name], []))
+            if value and value not in names:
+                names.append(value)
+            out.append(Select([(DEFAULT, DEFAULT)] + [(n, n) for n in names], value=value or DEFAULT,
+                              allow_blank=False, name=f"select:{name}"))
+        else:
+            if name in ("relative_to", "object"):
+                choices = frame_choices(document, index, name, action)
+                if choices:
+                    options = [(label, i) for i, (label, _) in enumerate(choices)]
+                    current = next((i for i, (_, v) in enumerate(choices) if v == value), Select.NULL)
+                    select = Select(options, value=current, prompt="choose a frame or object…", name=f"frame:{name}")
+                    select.frame_choices = choices
+                    out.append(select)
+            out.append(Input(yaml_text(value), placeholder=yaml_text(field.get_default()) if not field.is_required()
+                             else "", name=f"field:{name}"))
+        if doc:
+            out.append(Static(doc, classes="doc"))
+        self._next_problems[name] = Static("", classes="problem")
+        out.append(self._next_problems[name])
+        return out
+
+    # -- validation -------------------------------------------------------------------------------
+    def candidate(self, key: str, value: Any) -> dict:
+        data = self.document.edited()
+        step = data["steps"][self.index]
+        if value is None:
+            step.pop(key, None)
+        else:
+            step[key] = value
+        return data
+
+    def problems_for(self, data: dict, key: str | None) -> tuple[list[str], list[str]]:
+        """Messages about this step's field ``key``, and about the rest of the step."""
+        _, errors = self.document.check(data)
+        step_id = data["steps"][self.index].get("id")
+        mine, other = [], []
+        for err in errors:
+            if err.step_id != step_id and not (key == "id" and err.line is not None and str(err.value) == str(
+                    data["steps"][self.index].get("id"))):
+                continue
+            text = err.problem + (f" (got {err.value!r})" if err.value is not None else "")
+            if err.choices:
+                text += "; valid: " + ", ".join(map(str, err.choices))
+            quoted = f"'{key}'" if key else None
+            (mine if quoted and (quoted in err.problem or f"'{key}." in err.problem) else other).append(text)
+        return mine, other
+
+    def show_problems(self, key: str | None = None, mine: list[str] | None = None) -> None:
+        if self.document is None or self.index is None or self.index >= len(self.document.steps):
+            return
+        data = self.document.data
+        for field, widget in self._problems.items():
+            if field == key and mine is not None:
+                messages = mine
+            else:
+                messages, _ = self.problems_for(data, field)
+            widget.update("\n".join(f"✗ {m}" for m in messages))
+
+    def on_input_changed(self, event: Input.Changed) -> None:
+        event.stop()
+        key = (event.input.name or "").removeprefix("field:")
+        if self.document is None or self.index is None or key not in self._problems:
+            return
+        try:
+            value = parse_text(event.value)
+        except ValueError as exc:
+            event.input.add_class("-invalid")
+            self._problems[key].update(f"✗ {exc}")
+            return
+        mine, _ = self.problems_for(self.candidate(key, value), key)
+        event.input.set_class(bool(mine), "-invalid")
+        self._problems[key].update("\n".join(f"✗ {m}" for m in mine))
+
+    def _commit(self, inp: Input) -> None:
+        key = (inp.name or "").removeprefix("field:")
+        if self.document is None or self.index is None or self.index >= len(self.document.steps):
+            return
+        try:
+            value = parse_text(inp.value)
+        except ValueError:
+            return
+        if value != self.document.steps[self.index].get(key):
+            self.post_message(FieldCommitted(self.index, key, value))
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        event.stop()
+        self._commit(event.input)
+
+    def on_descendant_blur(self, event) -> None:
+        if isinstance(event.widget, Input):
+            self._commit(event.widget)
+
+    def on_select_changed(self, event: Select.Changed) -> None:
+        event.stop()
+        sid = event.select.name or ""
+        if self.document is None or self.index is None or event.value is Select.NULL:
+            return
+        if sid.startswith("select:"):
+            key = sid.removeprefix("select:")
+            value = None if event.value == DEFAULT else event.value
+        elif sid.startswith("frame:"):
+            key = sid.removeprefix("frame:")
+            value = event.select.frame_choices[event.value][1]
+        else:
+            return
+        if value != self.document.steps[self.index].get(key):
+            self.post_message(FieldCommitted(self.index, key, value))
