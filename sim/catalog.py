@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Literal, Sequence
+from typing import Callable, Literal, Sequence
 
 import numpy as np
 import pybullet as p
@@ -27,9 +27,9 @@ class ObjectKind:
     """One kind of object the catalog can make."""
 
     name: str
-    shape: Literal["box", "cylinder", "urdf"]
+    shape: Literal["box", "cylinder", "urdf", "custom"]
     size_m: tuple[float, ...] = ()
-    """Box: (x, y, z) edge lengths. Cylinder: (radius, height). URDF: ignored (the mesh decides)."""
+    """Box: (x, y, z) edge lengths. Cylinder: (radius, height). URDF and custom: ignored (the body decides)."""
     mass_kg: float = 0.1
     rgba: tuple[float, float, float, float] | None = (0.8, 0.2, 0.2, 1.0)
     """Colour; None keeps a URDF's own colours and textures."""
@@ -46,6 +46,11 @@ class ObjectKind:
     graspable: bool = True
     """Whether the Fetch's gripper (at most about 0.09 m open) can close on it."""
     description: str = ""
+    builder: Callable[[int], int] | None = None
+    """For shape 'custom': creates the body in the given physics client, upright at the origin, with its
+    own shapes, colours, mass and inertia, and returns its id (``sim.objects`` builds compound bodies)."""
+    lateral_friction: float = LATERAL_FRICTION
+    """Coulomb friction coefficient of the object's surface (pybullet multiplies it with the fingers')."""
 
     @property
     def footprint_radius_m(self) -> float:
@@ -73,7 +78,7 @@ class ObjectKind:
         """A copy with a scene's overrides applied (size only for boxes and cylinders)."""
         changes: dict = {}
         if size_m is not None:
-            if self.shape == "urdf":
+            if self.shape in ("urdf", "custom"):
                 raise SceneError(self.name, "a mesh object's size cannot be changed; use a box or a cylinder")
             want = 3 if self.shape == "box" else 2
             if len(size_m) != want or min(size_m) <= 0:
@@ -134,7 +139,11 @@ def spawn(client: int, kind: ObjectKind, position_m: Sequence[float], yaw_rad: f
         (0, 0, 0), p.getQuaternionFromEuler((0.0, 0.0, float(yaw_rad))),
         (0, 0, 0), p.getQuaternionFromEuler(kind.upright_rpy),
     )
-    if kind.shape == "urdf":
+    if kind.shape == "custom":
+        if kind.builder is None:
+            raise SceneError(kind.name, "a custom object kind needs a builder")
+        body = kind.builder(client)
+    elif kind.shape == "urdf":
         body = p.loadURDF(
             str(Path(pybullet_data.getDataPath()) / kind.urdf),
             globalScaling=kind.scale,
@@ -172,7 +181,7 @@ def _primitive(client: int, kind: ObjectKind) -> int:
 
 def _set_dynamics(client: int, body: int, kind: ObjectKind) -> None:
     params: dict = dict(
-        lateralFriction=LATERAL_FRICTION,
+        lateralFriction=kind.lateral_friction,
         spinningFriction=SPINNING_FRICTION,
         rollingFriction=ROLLING_FRICTION,
         restitution=0.0,
