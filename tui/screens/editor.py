@@ -69,7 +69,7 @@ class EditorScreen(Screen):
     def index(self) -> int | None:
         return self.query_one(StepList).highlighted
 
-    def _refresh(self, select: int | None = None) -> None:
+    def _refresh(self, select: int | None = None, focus: str | None = None) -> None:
         doc = self.document
         self.sub_title = f"{doc.name}{' (modified)' if doc.dirty else ''}"
         self.query_one("#about", Static).update(
@@ -84,7 +84,7 @@ class EditorScreen(Screen):
         step_list.show(rows)
         if select is not None and rows:
             step_list.highlighted = max(0, min(select, len(rows) - 1))
-        self.query_one(StepForm).load(doc, step_list.highlighted, self.app.known_plugins())
+        self.query_one(StepForm).load(doc, step_list.highlighted, self.app.known_plugins(), focus=focus)
         problems = self.query_one("#problems", Static)
         if doc.errors:
             lines = [f"✗ {e.message()}" for e in doc.errors[:6]]
@@ -106,15 +106,7 @@ class EditorScreen(Screen):
     def on_field_committed(self, message: FieldCommitted) -> None:
         self.document.set_step_field(message.index, message.key, message.value)
         focused = self.focused.name if self.focused else None
-        self._refresh(select=message.index)
-        if focused:
-            self.call_after_refresh(self._refocus, focused)
-
-    def _refocus(self, name: str) -> None:
-        for widget in self.query_one(StepForm).query("Input, Select"):
-            if widget.name == name:
-                widget.focus()
-                return
+        self._refresh(select=message.index, focus=focused)
 
     def on_plugin_chosen(self, message: PluginChosen) -> None:
         self.document.set_plugin(message.kind, message.name)

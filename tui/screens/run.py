@@ -56,7 +56,7 @@ class RunScreen(RobotWork, Screen):
                 with Horizontal(id="seedrow"):
                     yield Label("seed")
                     yield Input(str(self.app.seed), id="seed", type="integer")
-                    yield Label("(r run all · s run the highlighted step · x stop)")
+                    yield Label("r all · s step · x stop")
                 steps = StepList(id="steps")
                 steps.border_title = "progress"
                 yield steps

@@ -82,14 +82,17 @@ class StepForm(VerticalScroll):
         self._problems: dict[str, Static] = {}
         self._next_problems: dict[str, Static] = {}
         self._rebuild_pending = False
+        self._focus_after: str | None = None
         self._lock = asyncio.Lock()
         self.index: int | None = None
         self.installed: dict[str, list[str]] = {}
 
-    def load(self, document: ProgramDocument, index: int | None, installed: dict[str, list[str]]) -> None:
+    def load(self, document: ProgramDocument, index: int | None, installed: dict[str, list[str]],
+             focus: str | None = None) -> None:
         """Show step ``index``; rebuilds happen one at a time, after the current refresh, so a burst of
         highlight changes builds the form once."""
         self.document, self.index, self.installed = document, index, installed
+        self._focus_after = focus or self._focus_after
         if not self._rebuild_pending:
             self._rebuild_pending = True
             self.call_after_refresh(self._rebuild)
@@ -97,11 +100,18 @@ class StepForm(VerticalScroll):
     async def _rebuild(self) -> None:
         async with self._lock:
             self._rebuild_pending = False
+            focused = self.screen.focused if self.is_mounted else None
+            if focused is not None and focused.name and focused in self.query("Input, Select"):
+                self._focus_after = self._focus_after or focused.name  # keep editing the same field
             await self.remove_children()
             widgets = self._widgets()
             self._problems = {k: v for k, v in self._next_problems.items()}
             await self.mount_all(widgets)
             self.show_problems()
+            focus, self._focus_after = self._focus_after, None
+            for widget in self.query("Input, Select"):
+                if focus and widget.name == focus:
+                    widget.focus()
 
     def _widgets(self) -> list:
         document, index = self.document, self.index
@@ -140,7 +150,8 @@ class StepForm(VerticalScroll):
                 choices = frame_choices(document, index, name, action)
                 if choices:
                     options = [(label, i) for i, (label, _) in enumerate(choices)]
-                    current = next((i for i, (_, v) in enumerate(choices) if v == value), Select.NULL)
+                    shown = value if value is not None else field.get_default()
+                    current = next((i for i, (_, v) in enumerate(choices) if v == shown), Select.NULL)
                     select = Select(options, value=current, prompt="choose a frame or object…", name=f"frame:{name}")
                     select.frame_choices = choices
                     out.append(select)
@@ -236,5 +247,9 @@ class StepForm(VerticalScroll):
             value = event.select.frame_choices[event.value][1]
         else:
             return
-        if value != self.document.steps[self.index].get(key):
+        step = self.document.steps[self.index]
+        model = STEP_MODELS.get(step.get("action"))
+        field = model.model_fields.get(key) if model else None
+        current = step.get(key, None if field is None or field.is_required() else field.get_default())
+        if value != current:
             self.post_message(FieldCommitted(self.index, key, value))

@@ -1,0 +1,140 @@
+"""A whole demonstration scripted with key presses and clicks, then adapting and re-running it:
+
+look, segment, pick an object (click), generate grasps, move to another candidate, select it, place
+on the table with the cursor, save; reopen the program from the library, edit the place step's
+position in the form, save, run it on another seed; check the outcome and the saved YAML.
+"""
+
+from __future__ import annotations
+
+import asyncio
+
+import numpy as np
+import yaml
+
+from pbd.program import PluginChoice
+from tests.tui import doubles
+from tests.tui.conftest import TEST_PLUGINS
+from tests.tui.helpers import screen_name, wait_idle, wait_until
+
+
+def test_demonstrate_save_adapt_rerun(make_app, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    asyncio.run(_scenario(make_app, tmp_path))
+
+
+async def _scenario(make_app, tmp_path):
+    selections = []
+    app = make_app()
+    app.registry.manager.register(type("Recorder", (), {
+        "pbd_grasp_selected": staticmethod(doubles.hookimpl(lambda record: selections.append(record)))})(),
+        name="selection-recorder")
+    async with app.run_test(size=(150, 48)) as pilot:
+        assert screen_name(app) == "LibraryScreen"
+        await pilot.press("n")  # new program: the name prompt
+        await pilot.pause()
+        assert screen_name(app) == "PromptScreen"
+        app.screen.query_one("Input").value = ""
+        await pilot.press(*"mug-to-tray", "enter")
+        await wait_until(pilot, lambda: screen_name(app) == "DemonstrateScreen", what="the demonstrate screen")
+        demo_screen = app.screen
+        await wait_until(pilot, lambda: demo_screen.demo is not None, what="the robot to start")
+        for kind, name in TEST_PLUGINS.items():  # choose plugins as the user would in the Select widgets
+            demo_screen.query_one(f"#plugin-{kind}").value = name
+        await pilot.pause()
+        assert demo_screen.demo.executor.plugins == TEST_PLUGINS
+
+        await pilot.press("l")
+        await wait_idle(pilot)
+        assert demo_screen.demo.state.cloud is not None, "look captured a cloud"
+        await pilot.press("s")
+        await wait_idle(pilot)
+        assert [s.id for s in demo_screen.demo.state.segmentation.segments] == [1, 2]
+
+        # pick object 2 by key, then object 1 by a click on its pixels in the scene
+        await pilot.press("2")
+        assert demo_screen.objects.selected_id == 2
+        scene = demo_screen.scene_view
+        red = demo_screen.demo.state.segmentation.segments[0]
+        u, v = np.mean(red.indices % 128), np.mean(red.indices // 128)
+        view = scene.view
+        x, y = view.to_canvas((u, v))[0]
+        await pilot.click(scene, offset=(int(x) + scene.region.x - scene.content_region.x + 1,
+                                         int(y // 2) + 1))
+        await pilot.pause()
+        assert demo_screen.objects.selected_id == 1, "a click on the red box picks object 1"
+
+        await pilot.press("g")
+        await wait_until(pilot, lambda: screen_name(app) == "GraspSelectionScreen", what="grasp selection")
+        grasp_screen = app.screen
+        n = len(grasp_screen.grasp_set.ranked)
+        assert n == 6 and grasp_screen.current == 0, "the ranker's best is highlighted first"
+        await pilot.press("down")
+        assert grasp_screen.current == 1
+        await pilot.press("enter")
+        await wait_until(pilot, lambda: screen_name(app) == "DemonstrateScreen")
+        await wait_idle(pilot)
+        assert demo_screen.demo.state.held is not None, "the chosen grasp was executed"
+        assert len(selections) == 1 and selections[0].selected == 1, "the choice was stored as a preference"
+        assert [s.action for s in demo_screen.demo.steps][-2:] == ["generate-grasps", "select-grasp"]
+
+        await pilot.press("p")  # the place cursor, moved with the arrows
+        start = demo_screen.scene_view.cursor_px
+        await pilot.press("left", "left", "shift+down")
+        assert demo_screen.scene_view.cursor_px == (start[0] - 4, start[1] + 8)
+        await pilot.press("enter")
+        await wait_idle(pilot)
+        assert demo_screen.demo.state.held is None, "the object was placed"
+        await pilot.press("ctrl+s")
+        await pilot.pause()
+
+        saved = yaml.safe_load((tmp_path / "programs" / "mug-to-tray.yaml").read_text())
+        assert [s["action"] for s in saved["steps"]] == ["look", "segment", "generate-grasps", "select-grasp", "place"]
+        assert {**PluginChoice().model_dump(), **saved["plugins"]} == TEST_PLUGINS, "defaults are left out"
+        assert saved["steps"][3]["demonstrated"]["position_m"], "the demonstrated grasp is recorded"
+        place_xy = saved["steps"][4]["position_m"]
+        assert 0.45 < place_xy[0] < 1.05 and -0.5 < place_xy[1] < 0.5, "placed on the table"
+
+        await pilot.press("escape")  # back to the library, which lists the new program
+        await wait_until(pilot, lambda: screen_name(app) == "LibraryScreen")
+        table = app.screen.table
+        assert [e.name for e in table.entries] == ["mug-to-tray"]
+        assert table.entries[0].n_steps == 5
+
+        await pilot.press("enter")  # reopen it in the editor
+        await wait_until(pilot, lambda: screen_name(app) == "EditorScreen")
+        editor = app.screen
+        await pilot.press("end")  # the place step
+        await pilot.pause()
+        await pilot.press("e")
+        await pilot.pause(0.1)
+        position = next(w for w in editor.query("Input") if w.name == "field:position_m")
+        position.focus()
+        position.value = "[0.7, 0.1, 0.0, 9]"  # typing a wrong value shows the loader's message at once
+        await pilot.pause()
+        assert "should be a list of 2 or 3 numbers" in str(editor.query_one("StepForm")._problems["position_m"].render())
+        position.value = "[0.68, -0.05]"
+        await pilot.press("enter")
+        await pilot.pause(0.1)
+        assert editor.document.steps[4]["position_m"] == [0.68, -0.05]
+        await pilot.press("escape", "ctrl+s")  # leave the field, save
+        await pilot.pause()
+        assert not editor.document.dirty, "saved"
+
+        await pilot.press("r")  # run it on another seed
+        await wait_until(pilot, lambda: screen_name(app) == "RunScreen")
+        run = app.screen
+        run.query_one("#seed").value = "7"
+        await pilot.press("r")
+        await wait_until(pilot, lambda: run.outcome is not None, what="the run to finish")
+        assert run.outcome.success, run.outcome.reason
+        assert all(status == "ok" for status, _ in run.status.values())
+        robot = doubles.BACKEND.opened[-1]
+        assert robot.objects[0].centre_xy_m == (0.68, -0.05), "the object went where the edited step says"
+        assert all(name.startswith("robot") for name in robot.thread_names), "the robot ran off the UI thread"
+
+    saved = yaml.safe_load((tmp_path / "programs" / "mug-to-tray.yaml").read_text())
+    assert saved["steps"][4] == {"id": "place-1", "action": "place", "position_m": [0.68, -0.05]}
+    assert list(saved) == ["version", "name", "plugins", "steps"]
+    records = list((tmp_path / "runs" / "mug-to-tray").glob("*-seed7/record.json"))
+    assert len(records) == 1, "the run wrote its record"
