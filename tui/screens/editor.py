@@ -81,7 +81,7 @@ class EditorScreen(Screen):
             errors = doc.step_errors(step.get("id"))
             rows.append((str(step.get("id")), str(step.get("action")), errors[0].problem if errors else "",
                          "failed" if errors else ""))
-        step_list.show(rows)
+        step_list.show(rows, start_at_end=False)
         if select is not None and rows:
             step_list.highlighted = max(0, min(select, len(rows) - 1))
         self.query_one(StepForm).load(doc, step_list.highlighted, self.app.known_plugins(), focus=focus)

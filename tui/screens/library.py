@@ -51,8 +51,9 @@ class LibraryScreen(Screen):
         self.table.show(entries, select)
         n = len(entries)
         self.query_one("#where", Static).update(
-            f"{n} program{'s' if n != 1 else ''} in {app.programs_dir}/  ·  runs in {app.runs_dir}/  ·  "
-            "n: demonstrate a new program, Enter: open, F1: help")
+            f"{n} program{'s' if n != 1 else ''} in {app.programs_dir}/  ·  "
+            + (f"runs in {app.runs_dir}/  ·  " if app.runs_dir else "runs are not recorded  ·  ")
+            + "n: demonstrate a new program, Enter: open, F1: help")
 
     def _current(self):
         entry = self.table.current

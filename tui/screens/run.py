@@ -85,7 +85,7 @@ class RunScreen(RobotWork, Screen):
 
     def _show_steps(self) -> None:
         rows = [(s.id, s.action, *reversed(self.status.get(s.id, ("pending", "")))) for s in self.program.steps]
-        self.query_one(StepList).show([(i, a, note, st) for i, a, note, st in rows])
+        self.query_one(StepList).show([(i, a, note, st) for i, a, note, st in rows], start_at_end=False)
 
     def _seed(self) -> int | None:
         text = self.query_one("#seed", Input).value.strip()

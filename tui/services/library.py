@@ -58,8 +58,10 @@ def program_path(programs_dir: Path, name: str) -> Path:
     return programs_dir / f"{check_name(name)}.yaml"
 
 
-def last_run(runs_dir: Path, name: str) -> tuple[str, str]:
-    """(started, outcome) of the newest ``runs/<name>/*/record.json``."""
+def last_run(runs_dir: Path | None, name: str) -> tuple[str, str]:
+    """(started, outcome) of the newest ``runs/<name>/*/record.json`` (none without a runs folder)."""
+    if runs_dir is None:
+        return "", ""
     folder = runs_dir / name
     if not folder.is_dir():
         return "", ""
@@ -78,7 +80,7 @@ def last_run(runs_dir: Path, name: str) -> tuple[str, str]:
     return "", ""
 
 
-def scan(programs_dir: Path, runs_dir: Path) -> list[ProgramEntry]:
+def scan(programs_dir: Path, runs_dir: Path | None) -> list[ProgramEntry]:
     """Every ``*.yaml`` in the folder, sorted by name; unreadable files are listed with their problem."""
     entries = []
     if not programs_dir.is_dir():

@@ -15,8 +15,9 @@ class StepList(OptionList):
     StepList { height: 1fr; border: round $secondary; border-title-align: left; }
     """
 
-    def show(self, rows: list[tuple[str, str, str, str]], keep: bool = True) -> None:
-        """``rows``: (step id, action, note, status) in program order."""
+    def show(self, rows: list[tuple[str, str, str, str]], keep: bool = True, start_at_end: bool = True) -> None:
+        """``rows``: (step id, action, note, status) in program order. The highlight stays where it
+        was (``keep``), else goes to the last row, or the first when not ``start_at_end``."""
         highlighted = self.highlighted
         self.clear_options()
         for i, (step_id, action, note, status) in enumerate(rows):
@@ -26,4 +27,7 @@ class StepList(OptionList):
                 text.append(f" · {note}", style="dim" if status != "failed" else "red")
             self.add_option(Option(text, id=f"{i}"))
         if rows:
-            self.highlighted = min(highlighted, len(rows) - 1) if keep and highlighted is not None else len(rows) - 1
+            if keep and highlighted is not None:
+                self.highlighted = min(highlighted, len(rows) - 1)
+            else:
+                self.highlighted = len(rows) - 1 if start_at_end else 0

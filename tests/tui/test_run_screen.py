@@ -1,0 +1,92 @@
+"""The Run screen: a run can be stopped mid-way (robot made safe, program untouched); one step runs on
+the state the previous steps left; a failing plugin shows as a notification and the app carries on."""
+
+from __future__ import annotations
+
+import asyncio
+
+from tests.tui import doubles
+from tests.tui.helpers import screen_name, wait_until
+from tests.tui.programs import write
+
+
+def test_run_stopped_midway(make_app, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    path = write(tmp_path / "programs")
+    before = path.read_bytes()
+    doubles.BACKEND.step_delay_s = 0.25  # every motion takes a while, so the stop lands mid-run
+
+    async def scenario():
+        app = make_app()
+        async with app.run_test(size=(150, 45)) as pilot:
+            app.open_run(path)
+            await wait_until(pilot, lambda: screen_name(app) == "RunScreen")
+            run = app.screen
+            await pilot.press("r")
+            await wait_until(pilot, lambda: run.status.get("look", ("",))[0] == "ok", what="the look step")
+            await pilot.press("x")
+            await wait_until(pilot, lambda: run.outcome is not None, what="the run to end")
+            assert not run.outcome.success and "stopped" in run.outcome.reason
+            assert "stopped" in str(run.query_one("#outcome").render())
+            statuses = [run.status.get(s.id, ("pending",))[0] for s in run.program.steps]
+            assert statuses[0] == "ok" and "stopped" in statuses and statuses[-1] != "ok", statuses
+            robot = doubles.BACKEND.opened[-1]
+            assert robot.safe_calls >= 1, "the robot was made safe"
+            assert "place" not in robot.calls, "the run ended before placing"
+            await pilot.press("escape")
+            await wait_until(pilot, lambda: screen_name(app) == "LibraryScreen")
+
+    asyncio.run(scenario())
+    assert path.read_bytes() == before, "the program is untouched"
+
+
+def test_run_one_step_on_the_current_state(make_app, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    path = write(tmp_path / "programs")
+
+    async def scenario():
+        app = make_app(runs_dir=None)
+        async with app.run_test(size=(150, 45)) as pilot:
+            app.open_run(path)
+            await wait_until(pilot, lambda: screen_name(app) == "RunScreen")
+            run = app.screen
+            await pilot.press("s")  # the highlighted step (the first): look
+            await wait_until(pilot, lambda: run.outcome is not None)
+            assert run.outcome.success and list(run.status) == ["look"]
+            run.outcome = None
+            await pilot.press("down", "s")  # then segment, on the cloud the look left
+            await wait_until(pilot, lambda: run.outcome is not None)
+            assert run.outcome.success and run.status["segment"][0] == "ok"
+            assert len(doubles.BACKEND.opened) == 1, "both steps ran on the same world"
+
+    asyncio.run(scenario())
+
+
+class _BrokenSampler:
+    name = "broken"
+    version = "test"
+
+    def sample(self, *args):
+        raise RuntimeError("sampler exploded")
+
+
+def test_plugin_failure_is_a_notification(make_app, registry, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    registry._by_kind["sampler"]["broken"] = registry._by_kind["sampler"]["fake-faces"].__class__(
+        "sampler", "broken", "test", "tests", _BrokenSampler())
+
+    async def scenario():
+        app = make_app()
+        async with app.run_test(size=(150, 45)) as pilot:
+            app.open_demonstration("broken-demo", plugins={"segmenter": "oracle", "sampler": "broken"})
+            await wait_until(pilot, lambda: getattr(app.screen, "demo", None) is not None)
+            for key in "ls1g":
+                await pilot.press(key)
+                await wait_until(pilot, lambda: not app.robot_thread.busy)
+                await pilot.pause(0.05)
+            await wait_until(pilot, lambda: any("sampler exploded" in n.message for n in app._notifications),
+                             what="the error notification")
+            assert screen_name(app) == "DemonstrateScreen", "the app carries on"
+            assert [s.action for s in app.screen.demo.steps] == ["look", "segment"], "nothing recorded for the failure"
+
+    asyncio.run(scenario())
