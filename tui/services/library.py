@@ -85,7 +85,7 @@ def scan(programs_dir: Path, runs_dir: Path | None) -> list[ProgramEntry]:
     entries = []
     if not programs_dir.is_dir():
         return entries
-    for path in sorted(programs_dir.glob("*.yaml")):
+    for path in sorted(programs_dir.glob("*.yaml"), key=lambda p: p.stem):
         problem, n_steps, description, name = "", None, "", path.stem
         try:
             data = yaml.safe_load(path.read_text())
