@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
+from threadpoolctl import threadpool_limits
 
 from pbd.cloud import PointCloud
 from pbd.geometry import matrix_from_quaternion, quaternion_from_matrix
@@ -163,6 +164,10 @@ class AntipodalSampler:
         segment: Segment,
         gripper: GripperGeometry = FETCH_GRIPPER,
     ) -> list[Grasp]:
+        with threadpool_limits(limits=1, user_api="blas"):  # small products: threads only add overhead
+            return self._sample(cloud, segmentation, segment, gripper)
+
+    def _sample(self, cloud, segmentation, segment, gripper) -> list[Grasp]:
         if len(segment) < 3:
             return []
         rng = np.random.default_rng(self.seed)
@@ -309,15 +314,21 @@ class AntipodalSampler:
         xmin = np.where(in_closing, x, np.inf).min(axis=0)  # first surface between the fingers (H, K)
         tip0 = xmin + bite
         collide = (in_finger & (x > tip0 - hd - self.palm_depth_m) & (x <= tip0)).any(axis=0)
-        ahead = np.where(in_finger & (x > tip0), x, np.inf).min(axis=0)
-        tip = np.minimum(ahead - self.finger_clearance_m, xmin + hd)
-        # the sample must lie within one finger length of the first surface
-        feasible = (xmin >= -hd) & ~collide & (tip >= tip0)
+        obj = np.take_along_axis(np.broadcast_to(q_obj[:, None], x_all.shape), order, axis=0)[:, :, None]
+        ahead = np.where(in_finger & (x > tip0), x, np.inf)
+        ahead_obj = np.where(obj, ahead, np.inf).min(axis=0)
+        tip = np.minimum(ahead.min(axis=0) - self.finger_clearance_m, xmin + hd)
+        feasible = (
+            (xmin >= -hd)  # the sample lies within one finger length of the first surface
+            & ~collide
+            & (tip >= tip0)
+            # a finger must not end on the object itself: the object lies between the fingers
+            & (ahead_obj - self.finger_clearance_m >= xmin + hd)
+        )
         if not feasible.any():
             return []
         region = in_closing & (x >= tip - hd) & (x <= tip) & feasible
         count = region.sum(axis=0)
-        obj = np.take_along_axis(np.broadcast_to(q_obj[:, None], x_all.shape), order, axis=0)[:, :, None]
         feasible &= (count > 0) & ((region & obj).sum(axis=0) >= self.min_object_fraction * count)
         hands_ok = np.flatnonzero(feasible.any(axis=1))
         if len(hands_ok) == 0:

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
+from threadpoolctl import threadpool_limits
 
 from pbd.cloud import PointCloud
 from pbd.plane import fit_plane, orient_plane, plane_basis, plane_distances, ransac_plane
@@ -90,6 +91,12 @@ class EuclideanSegmenter:
         self.seed = seed
 
     def segment(self, cloud: PointCloud) -> Segmentation:
+        # the matrix products here are small: BLAS threads only add overhead and contend with the
+        # simulator on a 2-core machine (measured: 0.08 s single-threaded vs 0.1-0.3 s with 2 threads)
+        with threadpool_limits(limits=1, user_api="blas"):
+            return self._segment(cloud)
+
+    def _segment(self, cloud: PointCloud) -> Segmentation:
         timings: dict[str, float] = {}
         start = time.perf_counter()
         xyz = cloud.flat_xyz()

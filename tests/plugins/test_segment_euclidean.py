@@ -1,0 +1,136 @@
+"""The ``euclidean`` segmenter on synthetic clouds: numpy-built tables with boxes, and a ray-cast 640x480 frame."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import plugins.segment_euclidean as segment_euclidean
+from pbd.bench_perception import synthetic_tabletop_cloud
+from pbd.cloud import PointCloud
+from pbd.plugins import PluginRegistry, make_manager
+from plugins.segment_euclidean import EuclideanSegmenter
+
+TABLE_Z = 0.72
+
+
+def grid(lo, hi, spacing):
+    axes = [np.arange(a, b + 1e-9, spacing) if b > a else np.array([a]) for a, b in zip(lo, hi)]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return np.column_stack([m.ravel() for m in mesh])
+
+
+def box_on_table(centre_xy, size, spacing=0.004) -> np.ndarray:
+    """The top and four sides of a box standing on the table."""
+    (x, y), (sx, sy, sz) = centre_xy, size
+    lo, hi = np.array([x - sx / 2, y - sy / 2, TABLE_Z]), np.array([x + sx / 2, y + sy / 2, TABLE_Z + sz])
+    faces = [grid([lo[0], lo[1], hi[2]], [hi[0], hi[1], hi[2]], spacing)]
+    for axis in (0, 1):
+        for value in (lo[axis], hi[axis]):
+            a, b = lo.copy(), hi.copy()
+            a[axis] = b[axis] = value
+            faces.append(grid(a, b, spacing))
+    return np.unique(np.vstack(faces).round(6), axis=0)
+
+
+def tabletop(boxes, crumbs=False, clutter=True):
+    """An unorganised cloud: the table (1.0 x 1.0 m, top at 0.72 m), the floor and a wall beyond it
+    (clutter), the boxes and, optionally, a 60-point crumb. Returns the cloud and each box's indices."""
+    parts = [grid([0.4, -0.5, TABLE_Z], [1.4, 0.5, TABLE_Z], 0.008)]
+    if clutter:
+        parts.append(grid([0.3, -1.0, 0.0], [2.0, 1.0, 0.0], 0.03))  # floor
+        parts.append(grid([2.0, -1.0, 0.0], [2.0, 1.0, 1.5], 0.03))  # wall past the table's end
+    owners = [np.full(len(p), -1) for p in parts]
+    for k, (centre, size) in enumerate(boxes):
+        parts.append(box_on_table(centre, size))
+        owners.append(np.full(len(parts[-1]), k))
+    if crumbs:
+        parts.append(np.random.default_rng(0).uniform([0.5, -0.4, TABLE_Z + 0.01], [0.52, -0.38, TABLE_Z + 0.02], (60, 3)))
+        owners.append(np.full(60, -2))
+    xyz = np.vstack(parts).astype(np.float32)
+    owner = np.concatenate(owners)
+    cloud = PointCloud(xyz_m=xyz, rgb=np.full((len(xyz), 3), 128, np.uint8))
+    return cloud, [np.flatnonzero(owner == k) for k in range(len(boxes))]
+
+
+BOX_A = ((0.80, 0.20), (0.06, 0.10, 0.12))
+BOX_B = ((0.80, -0.15), (0.08, 0.08, 0.05))
+
+
+@pytest.mark.parametrize(
+    "boxes, crumbs, expected_segments",
+    [
+        ([BOX_A, BOX_B], False, 2),  # two boxes well apart: two segments, table, floor and wall left out
+        ([BOX_A, BOX_B], True, 2),  # a 60-point crumb is under the 200-point minimum
+        ([BOX_A, ((0.80, 0.20 - 0.05 - 0.04 - 0.05), (0.08, 0.08, 0.05))], False, 2),  # 5 cm gap: apart
+        ([BOX_A, ((0.80, 0.20 - 0.05 - 0.04 - 0.01), (0.08, 0.08, 0.05))], False, 1),  # 1 cm gap: within 2 cm, one
+        ([], False, 0),  # an empty table
+    ],
+)
+def test_segments_of_boxes_on_a_table(boxes, crumbs, expected_segments):
+    cloud, truth = tabletop(boxes, crumbs)
+    result = EuclideanSegmenter().segment(cloud)
+    assert len(result.segments) == expected_segments, f"expected {expected_segments} segments, got {len(result.segments)}"
+    assert [s.id for s in result.segments] == list(range(1, expected_segments + 1)), "expected ids numbered from 1"
+    assert result.table_plane is not None and result.table_plane[2] > 0.99, "expected a table normal pointing up"
+    assert -result.table_plane[3] == pytest.approx(TABLE_Z, abs=0.002), "expected the table at 0.72 m"
+    if expected_segments == len(boxes) and boxes:
+        for segment, indices in zip(result.segments, truth):
+            found = set(segment.indices.tolist())
+            above = indices[cloud.flat_xyz()[indices, 2] > TABLE_Z + 0.005]  # the bottom 5 mm are dropped
+            assert found <= set(indices.tolist()), f"expected segment {segment.id} to hold only its box's points"
+            assert found == set(above.tolist()), f"expected segment {segment.id} to hold all its box's points above 5 mm"
+
+
+def test_segments_are_numbered_left_to_right():
+    cloud, _ = tabletop([BOX_B, BOX_A])  # given right first
+    ys = [s.center_m[1] for s in EuclideanSegmenter().segment(cloud).segments]
+    assert ys == sorted(ys, reverse=True), f"expected segments ordered by decreasing y (robot's left first), got {ys}"
+
+
+def test_table_indices_are_table_points():
+    cloud, _ = tabletop([BOX_A, BOX_B])
+    result = EuclideanSegmenter().segment(cloud)
+    z = cloud.flat_xyz()[result.table_indices, 2]
+    assert np.allclose(z, TABLE_Z, atol=0.01), "expected table indices on the plane"
+    assert len(result.table_indices) > 10000, "expected most of the table's 15000 points as table"
+
+
+def test_a_camera_frame_cloud_is_segmented_with_the_normal_towards_the_sensor():
+    cloud, _ = tabletop([BOX_A, BOX_B], clutter=False)
+    # express the points in a camera frame 0.6 m above the table, looking down and forward
+    pitch = np.radians(60)
+    camera_from_base = np.array([[0, -1, 0], [-np.sin(pitch), 0, -np.cos(pitch)], [np.cos(pitch), 0, -np.sin(pitch)]])
+    origin = np.array([0.2, 0.0, 1.3])
+    xyz = (cloud.flat_xyz() - origin) @ camera_from_base.T
+    camera_cloud = PointCloud(xyz_m=xyz.astype(np.float32), rgb=cloud.rgb, frame="head_camera_rgb_optical_frame")
+    result = EuclideanSegmenter().segment(camera_cloud)
+    assert len(result.segments) == 2, f"expected both boxes in the camera frame, got {len(result.segments)}"
+    assert result.table_plane[3] > 0, "expected the table normal to point towards the sensor at the origin"
+
+
+def test_a_rendered_640x480_frame():
+    cloud = synthetic_tabletop_cloud(noise_m=0.001)
+    result = EuclideanSegmenter().segment(cloud)
+    labels = cloud.labels.reshape(-1)
+    assert len(result.segments) == 3, f"expected the three objects of the default scene, got {len(result.segments)}"
+    for segment in result.segments:
+        values, counts = np.unique(labels[segment.indices], return_counts=True)
+        purity = counts.max() / counts.sum()
+        recall = counts.max() / (labels == values[np.argmax(counts)]).sum()
+        assert purity > 0.99, f"expected segment {segment.id} to hold one object, got purity {purity:.3f}"
+        assert recall > 0.9, f"expected segment {segment.id} to hold most of its object, got recall {recall:.3f}"
+    assert result.meta["timings_s"]["total_s"] < 2.0, "expected well under the 0.3 s budget (2 s leaves CI slack)"
+
+
+def test_a_cloud_without_points_gives_no_segments():
+    cloud = PointCloud(xyz_m=np.full((4, 4, 3), np.nan, np.float32), rgb=np.zeros((4, 4, 3), np.uint8))
+    result = EuclideanSegmenter().segment(cloud)
+    assert result.segments == [] and "warning" in result.meta, "expected no segments and a warning"
+
+
+def test_registered_under_its_name():
+    registry = PluginRegistry(make_manager(extra_plugins=[segment_euclidean], load_entry_points=False))
+    segmenter = registry.get("segmenter", "euclidean")
+    assert isinstance(segmenter, EuclideanSegmenter), "expected the euclidean segmenter under 'euclidean'"
+    assert segmenter.cluster_tolerance_m == 0.02 and segmenter.min_cluster_points == 200, "expected PbD+A defaults"
