@@ -67,13 +67,21 @@ def frame_choices(document: ProgramDocument, index: int, key: str, action: str) 
     return choices
 
 
+def _set_problem(widget: Static, messages: list[str]) -> None:
+    widget.update("\n".join(f"✗ {m}" for m in messages))
+    widget.set_class(not messages, "-empty")
+
+
 class StepForm(VerticalScroll):
     DEFAULT_CSS = """
     StepForm { border: round $secondary; border-title-align: left; padding: 0 1; }
     StepForm .field { margin-top: 1; text-style: bold; }
     StepForm .doc { color: $text-muted; }
     StepForm .problem { color: $error; }
-    StepForm Input.-invalid { border: tall $error; }
+    StepForm .problem.-empty { display: none; }
+    StepForm Input { margin: 0 0 0 2; }
+    StepForm Select { margin: 0 0 0 2; }
+    StepForm Input.-invalid { background: $error 30%; }
     """
 
     def __init__(self, **kwargs):
@@ -144,7 +152,7 @@ class StepForm(VerticalScroll):
             if value and value not in names:
                 names.append(value)
             out.append(Select([(DEFAULT, DEFAULT)] + [(n, n) for n in names], value=value or DEFAULT,
-                              allow_blank=False, name=f"select:{name}"))
+                              allow_blank=False, name=f"select:{name}", compact=True))
         else:
             if name in ("relative_to", "object"):
                 choices = frame_choices(document, index, name, action)
@@ -152,14 +160,15 @@ class StepForm(VerticalScroll):
                     options = [(label, i) for i, (label, _) in enumerate(choices)]
                     shown = value if value is not None else field.get_default()
                     current = next((i for i, (_, v) in enumerate(choices) if v == shown), Select.NULL)
-                    select = Select(options, value=current, prompt="choose a frame or object…", name=f"frame:{name}")
+                    select = Select(options, value=current, prompt="choose a frame or object…", name=f"frame:{name}",
+                                    compact=True)
                     select.frame_choices = choices
                     out.append(select)
             out.append(Input(yaml_text(value), placeholder=yaml_text(field.get_default()) if not field.is_required()
-                             else "", name=f"field:{name}"))
+                             else "", name=f"field:{name}", compact=True))
         if doc:
             out.append(Static(doc, classes="doc"))
-        self._next_problems[name] = Static("", classes="problem")
+        self._next_problems[name] = Static("", classes="problem -empty")
         out.append(self._next_problems[name])
         return out
 
@@ -198,7 +207,7 @@ class StepForm(VerticalScroll):
                 messages = mine
             else:
                 messages, _ = self.problems_for(data, field)
-            widget.update("\n".join(f"✗ {m}" for m in messages))
+            _set_problem(widget, messages)
 
     def on_input_changed(self, event: Input.Changed) -> None:
         event.stop()
@@ -209,11 +218,11 @@ class StepForm(VerticalScroll):
             value = parse_text(event.value)
         except ValueError as exc:
             event.input.add_class("-invalid")
-            self._problems[key].update(f"✗ {exc}")
+            _set_problem(self._problems[key], [str(exc)])
             return
         mine, _ = self.problems_for(self.candidate(key, value), key)
         event.input.set_class(bool(mine), "-invalid")
-        self._problems[key].update("\n".join(f"✗ {m}" for m in mine))
+        _set_problem(self._problems[key], mine)
 
     def _commit(self, inp: Input) -> None:
         key = (inp.name or "").removeprefix("field:")
