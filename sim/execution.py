@@ -1,0 +1,258 @@
+"""Grasp and place execution on the simulated Fetch.
+
+A grasp: plan every motion first (stage 'ik' fails with nothing moved: no IK solution, no continuous
+straight line, or no route clear of the table), open the gripper while travelling to a hover pose above
+the pre-grasp (0.1 m back along the approach), descend to the pre-grasp and check with forward
+kinematics that the hand is there ('pregrasp'), approach slowly and check again ('approach': the hand
+was stopped by a collision), close with limited force ('close': something must be between both
+fingers), lift 0.12 m ('lift') and hold for a second ('hold'). It succeeds when the object is at least
+5 cm above where it rested and both fingers still touch it.
+
+A place: carry the held object to a hover pose above the release pose, descend slowly until the object
+touches something or the hand reaches the release pose ('lower'), open ('release'), back off 0.1 m
+along the approach ('retreat'), let things settle ('settle'); it succeeds when the object's bottom
+centre rests within ``target.tolerance_m`` horizontally of ``target.object_position_m``.
+
+Both try the hand pose as given and turned half a turn about the approach (the same grasp for a
+symmetric gripper), keeping the first whose plan works. Neither raises for a miss.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet as pb
+
+from pbd.grasp import FETCH_GRIPPER, Grasp
+from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
+from sim.fetch_model import TORSO_JOINT
+from sim.gripper import Gripper
+from sim.kinematics import READY_Q, Kinematics, Pose
+from sim.motion import Arm
+from sim.planning import FINGERTIP_M
+from sim.world import SimWorld
+
+APPROACH_SPEED_M_S = 0.05
+"""Speed of the last 0.1 m to the grasp and of the descent before a release."""
+MOVE_SPEED_M_S = 0.15
+"""Speed of the other straight-line moves (descents to the pre-grasp, lifts, retreats)."""
+LIFT_M = 0.12
+HOLD_S = 1.0
+MIN_LIFT_M = 0.05
+"""A grasp counts when the object is at least this far above where it rested after the hold."""
+CARRY_ABOVE_M = 0.10
+"""The carry ends this far above the release pose; the rest is a slow straight descent."""
+RETREAT_M = 0.10
+IK_SOLUTIONS_TRIED = 3
+"""Different arm configurations tried for a pre-grasp or release pose before giving up."""
+SETTLE_S = 0.5
+_FLIP = np.diag([1.0, -1.0, -1.0])
+"""Half a turn about the approach axis."""
+
+
+@dataclass
+class Manipulator:
+    """The arm, the gripper and the IK copy of one world's robot, and what the hand holds."""
+
+    world: SimWorld
+    kinematics: Kinematics
+    arm: Arm
+    gripper: Gripper
+    held: int | None = None
+    """pybullet body id of the object held after a successful grasp."""
+    rest_position_m: dict[int, np.ndarray] = field(default_factory=dict)
+    """Where each object was before the last grasp began."""
+
+    @classmethod
+    def attach(cls, world: SimWorld) -> "Manipulator":
+        """Set up on ``world``'s robot (IK at its current torso height); :meth:`close` before the world."""
+        kinematics = Kinematics(float(world.joint_positions([TORSO_JOINT])[0]))
+        return cls(world, kinematics, Arm(world, kinematics), Gripper(world))
+
+    def close(self) -> None:
+        self.kinematics.close()
+
+    def object_name(self, body: int | None) -> str | None:
+        obj = self.world.object_by_body(body) if body is not None else None
+        return obj.name if obj is not None else None
+
+
+@dataclass
+class GraspPlan:
+    """Every joint path of one grasp, planned before anything moves."""
+
+    travel: list[np.ndarray]
+    descend: list[np.ndarray]
+    approach: list[np.ndarray]
+    lift: list[np.ndarray]
+    pregrasp: Pose
+    grasp: Pose
+
+
+def plan_grasp(m: Manipulator, grasp: Grasp) -> GraspPlan | str:
+    """The paths of a grasp, or why there are none."""
+    planner, kin = m.arm.planner, m.kinematics
+    planner.update()
+    target = _object_near(m.world, grasp.position_m)
+    reasons = []
+    for rotation in (np.asarray(grasp.rotation, dtype=float), grasp.rotation @ _FLIP):
+        pose = Pose(np.asarray(grasp.position_m, dtype=float), rotation)
+        pre = Pose(pose.position_m - FETCH_GRIPPER.pregrasp_offset_m * rotation[:, 0], rotation)
+        lifted = Pose(pose.position_m + [0.0, 0.0, LIFT_M], rotation)
+        solutions = 0
+        for q_pre in kin.solutions(pre.position_m, rotation, max_count=IK_SOLUTIONS_TRIED):
+            solutions += 1
+            approach = planner.line(q_pre, pose, margin_m=0.0, ignore=target)
+            if approach is None:
+                reasons.append("no straight approach from the pre-grasp that misses the table and other objects")
+                continue
+            lift = planner.line(approach[-1], lifted, margin_m=0.0, ignore=target)
+            if lift is None:
+                reasons.append("no straight lift from the grasp")
+                continue
+            route = planner.approach_from_above(pre, q_pre, m.arm.q())
+            if route is None:
+                reasons.append("no way to the pre-grasp clear of the table and objects")
+                continue
+            travel, descend = route
+            if np.abs(descend[-1] - q_pre).max() > 1e-3:  # the descent ended on a slightly different solution
+                approach = planner.line(descend[-1], pose, margin_m=0.0, ignore=target)
+                lift = approach and planner.line(approach[-1], lifted, margin_m=0.0, ignore=target)
+                if not lift:
+                    reasons.append("no straight approach after the descent to the pre-grasp")
+                    continue
+            return GraspPlan(travel, descend, approach, lift, pre, pose)
+        if solutions == 0:
+            reasons.append("the pre-grasp pose has no IK solution")
+    return "; ".join(dict.fromkeys(reasons))
+
+
+def execute_grasp(m: Manipulator, grasp: Grasp) -> GraspOutcome:
+    """Pre-grasp, approach, close, lift, hold; see the module docstring for the stages."""
+    started, steps0 = time.perf_counter(), m.arm.steps_run
+    world, arm, gripper = m.world, m.arm, m.gripper
+
+    def outcome(success: bool, stage: str, message: str = "", lift_m: float = 0.0, body: int | None = None):
+        data = {"wall_s": time.perf_counter() - started, "sim_steps": arm.steps_run - steps0}
+        return GraspOutcome(success, stage, message, lift_m, m.object_name(body), data)
+
+    plan = plan_grasp(m, grasp)
+    if isinstance(plan, str):
+        return outcome(False, "ik", plan)
+    m.held = None
+    m.rest_position_m = {o.body: _position(world, o.body) for o in world.objects}
+    gripper.command(0.05)
+    arm.travel(plan.travel)
+    if len(plan.descend) > 1:
+        arm.run_line(plan.descend, MOVE_SPEED_M_S)
+    if not gripper.open(steps=120):
+        return outcome(False, "pregrasp", "the gripper did not open")
+    if not arm.reached(plan.pregrasp):
+        return outcome(False, "pregrasp", "the hand did not reach the pre-grasp pose")
+    arm.run_line(plan.approach, APPROACH_SPEED_M_S)
+    if not arm.reached(plan.grasp):
+        return outcome(False, "approach", "the hand was stopped short of the grasp pose (a collision)")
+    width = gripper.close()
+    body = gripper.held_body()
+    if body is None:
+        return outcome(False, "close", f"nothing between both fingers (closed to {width * 1000:.0f} mm)")
+    arm.run_line(plan.lift, MOVE_SPEED_M_S)
+    _wait(m, HOLD_S)
+    lift = _lift_m(m, body)
+    if gripper.held_body() != body:
+        return outcome(False, "hold", "the object slipped out of the fingers", lift, body)
+    if lift < MIN_LIFT_M:
+        return outcome(False, "lift", f"the object rose only {lift * 100:.1f} cm", lift, body)
+    m.held = body
+    return outcome(True, "done", f"holding {m.object_name(body)} {lift * 100:.1f} cm up", lift, body)
+
+
+def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
+    """Carry, lower, release, retreat, settle; see the module docstring."""
+    started, steps0 = time.perf_counter(), m.arm.steps_run
+    world, arm, gripper, kin, planner = m.world, m.arm, m.gripper, m.kinematics, m.arm.planner
+    body = m.held
+
+    def outcome(success: bool, stage: str, message: str = "", error_m: float = float("nan"), rest=None):
+        data = {"wall_s": time.perf_counter() - started, "sim_steps": arm.steps_run - steps0}
+        return PlaceOutcome(success, stage, message, error_m, rest, data)
+
+    if body is None or gripper.held_body() != body:
+        return outcome(False, "carry", "nothing is held")
+    hand = arm.hand_pose()
+    planner.update(held=body, hand=hand)
+    below_m = hand.position_m[2] - _aabb(world, body)[0][2]
+    """How far the held object reaches below the hand."""
+    plan = None
+    for rotation in (np.asarray(target.hand_rotation, dtype=float), target.hand_rotation @ _FLIP):
+        release = Pose(np.asarray(target.hand_position_m, dtype=float), rotation)
+        above = Pose(release.position_m + [0.0, 0.0, CARRY_ABOVE_M], rotation)
+        q_above = kin.solve(above.position_m, rotation, seed=READY_Q)
+        if q_above is None:
+            continue
+        route = planner.approach_from_above(above, q_above, arm.q(), below_m=below_m)
+        if route is None:
+            continue
+        lower = planner.line(route[1][-1], release)
+        if lower is not None:
+            plan = (route[0], route[1], lower, release)
+            break
+    if plan is None:
+        return outcome(False, "ik", "no way to the release pose from above")
+    travel, descend, lower, release = plan
+    arm.travel(travel)
+    if len(descend) > 1:
+        arm.run_line(descend, MOVE_SPEED_M_S)
+    if gripper.held_body() != body:
+        return outcome(False, "carry", "the object fell out of the hand while carrying")
+
+    def touching() -> bool:
+        return any(pt[2] != world.robot for pt in pb.getContactPoints(bodyA=body, physicsClientId=world.client))
+
+    stopped_by_contact = not arm.run_line(lower, APPROACH_SPEED_M_S, stop=touching)
+    if not stopped_by_contact and not arm.reached(release, tolerance_m=0.01, tolerance_rad=np.radians(5)):
+        return outcome(False, "lower", "the hand did not get down to the release pose")
+    gripper.open(steps=int(0.5 / world.time_step_s))
+    m.held = None
+    hand = arm.hand_pose()
+    back = planner.line(arm.q(), Pose(hand.position_m - RETREAT_M * hand.rotation[:, 0], hand.rotation))
+    if back is None:
+        return outcome(False, "retreat", "no straight path back from the release pose")
+    arm.run_line(back, MOVE_SPEED_M_S)
+    _wait(m, SETTLE_S)
+    lo, hi = _aabb(world, body)
+    rest = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+    error = float(np.linalg.norm(rest[:2] - np.asarray(target.object_position_m)[:2]))
+    if error > target.tolerance_m:
+        return outcome(False, "settle", f"the object came to rest {error * 100:.1f} cm from the target", error, rest)
+    return outcome(True, "done", f"placed {error * 100:.1f} cm from the target", error, rest)
+
+
+def _wait(m: Manipulator, seconds: float) -> None:
+    steps = int(round(seconds / m.world.time_step_s))
+    m.world.step(steps)
+    m.arm.steps_run += steps
+
+
+def _object_near(world: SimWorld, point_m: np.ndarray, margin_m: float = 0.02) -> tuple[int, ...]:
+    """Body ids of the objects whose bounding box (grown by ``margin_m``) holds ``point_m``."""
+    return tuple(
+        o.body for o in world.objects
+        if np.all(point_m > _aabb(world, o.body)[0] - margin_m) and np.all(point_m < _aabb(world, o.body)[1] + margin_m)
+    )
+
+
+def _position(world: SimWorld, body: int) -> np.ndarray:
+    return np.array(pb.getBasePositionAndOrientation(body, physicsClientId=world.client)[0])
+
+
+def _aabb(world: SimWorld, body: int) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = pb.getAABB(body, -1, physicsClientId=world.client)
+    return np.array(lo), np.array(hi)
+
+
+def _lift_m(m: Manipulator, body: int) -> float:
+    rest = m.rest_position_m.get(body)
+    return 0.0 if rest is None else float(_position(m.world, body)[2] - rest[2])

@@ -1,0 +1,305 @@
+"""Inverse and forward kinematics of the Fetch arm on a kinematics-only pybullet client.
+
+The simulated robot must never be teleported to try a solution (that would move the arm and reopen
+the fingers mid-grasp), so :class:`Kinematics` loads the same URDF into its own DIRECT client, with no
+gravity and no stepping, and moves that copy with ``resetJointState`` only.
+
+Solving: pybullet's ``calculateInverseKinematics`` is centimetres off in one call, and iterating it
+(reset to its answer, call again) converged on fewer than half of the table-top poses we tried: it
+spends the torso and finger joints on the error and ignores the arm's limits. Here the iteration is a
+damped least-squares step on the seven arm columns of pybullet's own Jacobian
+(``calculateJacobian``), followed each time by ``resetJointState`` and a forward-kinematics check:
+the torso stays at its height, limits are clamped on every step, and it converges to well under a
+millimetre and a tenth of a degree in about 10 to 30 iterations (a few milliseconds). Poses it cannot
+reach from the seed are retried from a fixed list of other seeds, then from seeded random ones.
+
+All poses are those of ``gripper_link`` in the robot's base frame (the model's root, ``base0``,
+coincides with ``base_link``).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Sequence
+
+import numpy as np
+import pybullet as pb
+
+from pbd.geometry import quaternion_from_matrix
+from sim.fetch_model import ARM_JOINTS, GRIPPER_LINK, TORSO_JOINT, fetch_urdf_path
+
+POSITION_TOLERANCE_M = 0.001
+"""A solution is accepted when the gripper_link is this close to the target..."""
+ANGLE_TOLERANCE_RAD = np.radians(1.0)
+"""...and its rotation this close (angle of the relative rotation)."""
+_CONVERGED_M = 2e-4
+_CONVERGED_RAD = np.radians(0.1)
+"""The iteration goes on to these tighter figures, which cost only a couple more steps."""
+_MAX_ITERATIONS = 60
+_MAX_STEP_RAD = 0.25
+_DAMPING = 1e-2
+_RANDOM_RESTARTS = 6
+_CENTRING_GAIN = 0.1
+"""Strength of the null-space pull away from joint limits (cubic, so it acts mostly near them)."""
+
+STOW_Q: tuple[float, ...] = (1.32, 1.40, -0.20, 1.72, 0.0, 1.66, 0.0)
+"""The Fetch's tucked arm (the real robot's 'tuck' pose): inside the base footprint, clear of tables."""
+READY_Q: tuple[float, ...] = (0.0, -1.04, 0.0, 0.99, 0.0, 1.62, 0.0)
+"""Elbow up, hand pointing down 1.1 m high at x = 0.65 m: above anything on a table in front of the
+robot; travel moves that would dip into the table go through it."""
+UNTUCK_Q: tuple[float, ...] = (1.32, -1.0, -0.2, 1.0, 0.0, 0.8, 0.0)
+"""The arm raised beside the robot (shoulder still turned to the left): between STOW_Q and READY_Q the
+hand stays out of the space above the table."""
+_SEEDS: tuple[tuple[float, ...], ...] = (
+    READY_Q,
+    (0.0, -0.4, 0.0, 1.4, 0.0, 1.6, 0.0),  # hand above the table, pointing down
+    (0.0, -0.2, 0.0, 0.6, 0.0, 1.2, 0.0),  # reaching forward and down
+    (0.0, 0.2, 0.0, 1.0, 0.0, 0.3, 0.0),  # low and forward: side approaches
+    (0.8, -0.5, 0.0, 1.6, 0.0, 0.6, 0.0),  # to the left
+    (-0.8, -0.5, 0.0, 1.6, 0.0, 0.6, 0.0),  # to the right
+    (0.0, -0.6, 1.6, 1.6, -1.6, 1.2, 0.0),  # rolled: hand turned about the forearm
+)
+
+
+class Pose(NamedTuple):
+    """A gripper_link pose in the base frame."""
+
+    position_m: np.ndarray
+    """(3,) origin of gripper_link."""
+    rotation: np.ndarray
+    """(3, 3) rotation; columns are the approach, closing and binormal axes."""
+
+
+def pose_error(a: Pose, b: Pose) -> tuple[float, float]:
+    """(distance in m, angle in rad) between two poses."""
+    cos = (np.trace(a.rotation.T @ b.rotation) - 1.0) / 2.0
+    return float(np.linalg.norm(a.position_m - b.position_m)), float(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def _rotation_vector(r: np.ndarray) -> np.ndarray:
+    """Axis times angle of a rotation matrix (the orientation error the iteration drives to zero)."""
+    cos = np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos)
+    axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    if angle < 1e-6:
+        return axis / 2.0
+    if np.pi - angle < 1e-4:  # half a turn: the axis is the column of r + I with the largest norm
+        m = r + np.eye(3)
+        col = m[:, int(np.argmax(np.linalg.norm(m, axis=0)))]
+        return angle * col / np.linalg.norm(col)
+    return angle * axis / (2.0 * np.sin(angle))
+
+
+class Kinematics:
+    """IK and FK of the arm at a fixed torso height, on a private DIRECT client.
+
+    Use as a context manager, or call :meth:`close`. Joint vectors are the seven ``ARM_JOINTS`` in order.
+    """
+
+    def __init__(self, torso_m: float, urdf_path: str | None = None, seed: int = 0):
+        self.torso_m = float(torso_m)
+        self.client = pb.connect(pb.DIRECT)
+        self.body = pb.loadURDF(str(urdf_path or fetch_urdf_path()), useFixedBase=True, physicsClientId=self.client)
+        infos = [pb.getJointInfo(self.body, j, physicsClientId=self.client) for j in range(self._num_joints())]
+        index = {info[1].decode(): info[0] for info in infos}
+        links = {info[12].decode(): info[0] for info in infos}
+        self._arm = [index[name] for name in ARM_JOINTS]
+        self._ee = links[GRIPPER_LINK]
+        self._movable = [info[0] for info in infos if info[2] != pb.JOINT_FIXED]
+        self._columns = [self._movable.index(j) for j in self._arm]
+        lower = np.array([infos[j][8] for j in self._arm])
+        upper = np.array([infos[j][9] for j in self._arm])
+        self.continuous = upper < lower
+        """Joints without limits (the three roll joints)."""
+        self.lower = np.where(self.continuous, -np.inf, lower)
+        self.upper = np.where(self.continuous, np.inf, upper)
+        pb.resetJointState(self.body, index[TORSO_JOINT], self.torso_m, physicsClientId=self.client)
+        self._rng = np.random.default_rng(seed)
+        first_arm_link = self._arm[0]
+        self._link_names = {info[0]: info[12].decode() for info in infos if info[0] >= first_arm_link
+                            and _descends_from(infos, info[0], first_arm_link)}
+        """Links moved by the arm (checked for collisions), by index."""
+        self._obstacles: list[int] = []
+        self._held: int | None = None
+        self._held_in_hand: Pose | None = None
+
+    def reseed(self, seed: int) -> None:
+        """Restart the generator of the random IK restarts, so a solve does not depend on earlier ones."""
+        self._rng = np.random.default_rng(seed)
+
+    def __enter__(self) -> "Kinematics":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self.client is not None and pb.isConnected(self.client):
+            pb.disconnect(self.client)
+        self.client = None
+
+    def forward(self, q: Sequence[float]) -> Pose:
+        """The gripper_link pose at arm joints ``q``."""
+        self._set(np.asarray(q, dtype=float))
+        return self._pose()
+
+    def solve(
+        self, position_m: Sequence[float], rotation: np.ndarray, seed: Sequence[float] | None = None,
+        restarts: bool = True,
+    ) -> np.ndarray | None:
+        """Arm joints putting gripper_link at the pose (within 1 mm and 1 degree), or None.
+
+        The first attempt starts from ``seed`` (default :data:`READY_Q`), so consecutive solves along a
+        path stay on one branch; with ``restarts`` the fixed seeds and then seeded random ones follow.
+        Continuous joints come back within half a turn of the seed.
+        """
+        target = Pose(np.asarray(position_m, dtype=float), np.asarray(rotation, dtype=float))
+        first = np.asarray(READY_Q if seed is None else seed, dtype=float)
+        q = self._iterate(target, first)
+        if q is not None or not restarts:
+            return q
+        for start in self._restart_seeds():
+            q = self._iterate(target, start)
+            if q is not None:
+                return _unwrap_towards(q, first, self.continuous)
+        return None
+
+    def solutions(self, position_m: Sequence[float], rotation: np.ndarray, max_count: int = 3,
+                  distinct_rad: float = 0.3):
+        """Up to ``max_count`` different solutions for the pose (no two closer than ``distinct_rad`` in
+        every joint), found from READY_Q, then the fixed seeds, then seeded random ones; a generator,
+        so a caller that is happy with the first pays for one solve only."""
+        target = Pose(np.asarray(position_m, dtype=float), np.asarray(rotation, dtype=float))
+        found: list[np.ndarray] = []
+        for start in self._restart_seeds():
+            q = self._iterate(target, start)
+            if q is None:
+                continue
+            q = _unwrap_towards(q, np.array(READY_Q), self.continuous)
+            if all(np.abs(q - other).max() > distinct_rad for other in found):
+                found.append(q)
+                yield q
+                if len(found) >= max_count:
+                    return
+
+    def _restart_seeds(self):
+        yield from (np.array(s) for s in _SEEDS)
+        low = np.where(self.continuous, -np.pi, self.lower)
+        high = np.where(self.continuous, np.pi, self.upper)
+        for _ in range(_RANDOM_RESTARTS):
+            yield self._rng.uniform(low, high)
+
+    def _iterate(self, target: Pose, start: np.ndarray) -> np.ndarray | None:
+        q = np.clip(start, self.lower, self.upper)
+        self._set(q)
+        zeros = [0.0] * len(self._movable)
+        for _ in range(_MAX_ITERATIONS):
+            pose = self._pose()
+            error = np.concatenate([target.position_m - pose.position_m, _rotation_vector(target.rotation @ pose.rotation.T)])
+            distance, angle = np.linalg.norm(error[:3]), np.linalg.norm(error[3:])
+            if distance < _CONVERGED_M and angle < _CONVERGED_RAD:
+                break
+            full = [s[0] for s in pb.getJointStates(self.body, self._movable, physicsClientId=self.client)]
+            linear, angular = pb.calculateJacobian(self.body, self._ee, [0.0, 0.0, 0.0], full, zeros, zeros, physicsClientId=self.client)
+            jac = np.vstack([np.asarray(linear), np.asarray(angular)])[:, self._columns]
+            pseudo = jac.T @ np.linalg.inv(jac @ jac.T + _DAMPING**2 * np.eye(6))
+            step = pseudo @ error + (np.eye(len(q)) - pseudo @ jac) @ self._centring(q)
+            largest = np.abs(step).max()
+            if largest > _MAX_STEP_RAD:
+                step *= _MAX_STEP_RAD / largest
+            q = np.clip(q + step, self.lower, self.upper)
+            self._set(q)
+        distance, angle = pose_error(self._pose(), target)
+        if distance < POSITION_TOLERANCE_M and angle < ANGLE_TOLERANCE_RAD:
+            return _unwrap_towards(q, start, self.continuous)
+        return None
+
+    def _centring(self, q: np.ndarray) -> np.ndarray:
+        """Null-space step pushing limited joints away from their limits (zero in mid-range)."""
+        step = np.zeros_like(q)
+        limited = ~self.continuous
+        middle = (self.lower[limited] + self.upper[limited]) / 2
+        half = (self.upper[limited] - self.lower[limited]) / 2
+        offset = (q[limited] - middle) / half  # -1 .. 1
+        step[limited] = -_CENTRING_GAIN * half * offset**3
+        return step
+
+    # ----- collision checking against boxes (the table, objects' bounding boxes) -----
+    def set_obstacles(self, boxes: Sequence[tuple[np.ndarray, np.ndarray]]) -> None:
+        """Replace the obstacles with axis-aligned boxes given by (lower, upper) corners, base frame."""
+        for body in self._obstacles:
+            pb.removeBody(body, physicsClientId=self.client)
+        self._obstacles = []
+        for lower, upper in boxes:
+            half = np.maximum((np.asarray(upper) - np.asarray(lower)) / 2, 1e-3)
+            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half.tolist(), physicsClientId=self.client)
+            centre = (np.asarray(upper) + np.asarray(lower)) / 2
+            self._obstacles.append(
+                pb.createMultiBody(0, shape, basePosition=centre.tolist(), physicsClientId=self.client)
+            )
+
+    def attach_box(self, half_extents_m: np.ndarray | None, in_hand: Pose | None = None) -> None:
+        """Carry a box (a held object's bounding box) at ``in_hand``, a pose in the gripper_link frame,
+        so :meth:`collisions` checks it too; None removes it."""
+        if self._held is not None:
+            pb.removeBody(self._held, physicsClientId=self.client)
+            self._held = None
+        if half_extents_m is not None:
+            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=np.maximum(half_extents_m, 1e-3).tolist(),
+                                            physicsClientId=self.client)
+            self._held = pb.createMultiBody(0, shape, physicsClientId=self.client)
+            self._held_in_hand = in_hand
+
+    def collisions(self, q: Sequence[float], margin_m: float = 0.0, obstacles: Sequence[int] | None = None) -> set[tuple[str, int]]:
+        """(link name, obstacle index) pairs closer than ``margin_m`` with the arm at ``q``. The arm's
+        links (shoulder onwards, hand and fingers) are checked, and the attached box as 'held'.
+        ``obstacles`` limits the check to those indices into the list given to :meth:`set_obstacles`."""
+        self._set(np.asarray(q, dtype=float))
+        if self._held is not None:
+            hand = self._pose()
+            offset = self._held_in_hand
+            position = hand.position_m + hand.rotation @ offset.position_m
+            rotation = hand.rotation @ offset.rotation
+            pb.resetBasePositionAndOrientation(self._held, position.tolist(), _quaternion(rotation),
+                                               physicsClientId=self.client)
+        found = set()
+        indices = range(len(self._obstacles)) if obstacles is None else obstacles
+        for i in indices:
+            points = pb.getClosestPoints(self.body, self._obstacles[i], margin_m, physicsClientId=self.client)
+            found.update((self._link_names[pt[3]], i) for pt in points if pt[3] in self._link_names)
+            if self._held is not None and pb.getClosestPoints(self._held, self._obstacles[i], margin_m,
+                                                              physicsClientId=self.client):
+                found.add(("held", i))
+        return found
+
+    def _set(self, q: np.ndarray) -> None:
+        for joint, value in zip(self._arm, q):
+            pb.resetJointState(self.body, joint, float(value), physicsClientId=self.client)
+
+    def _pose(self) -> Pose:
+        state = pb.getLinkState(self.body, self._ee, computeForwardKinematics=True, physicsClientId=self.client)
+        rotation = np.array(pb.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+        return Pose(np.array(state[4]), rotation)
+
+    def _num_joints(self) -> int:
+        return pb.getNumJoints(self.body, physicsClientId=self.client)
+
+
+def _quaternion(rotation: np.ndarray) -> list[float]:
+    return quaternion_from_matrix(rotation).tolist()
+
+
+def _descends_from(infos: list, link: int, ancestor: int) -> bool:
+    """Whether ``link`` is ``ancestor`` or below it in the kinematic tree (getJointInfo rows)."""
+    while link >= 0:
+        if link == ancestor:
+            return True
+        link = infos[link][16]
+    return False
+
+
+def _unwrap_towards(q: np.ndarray, reference: np.ndarray, continuous: np.ndarray) -> np.ndarray:
+    """``q`` with each continuous joint moved by whole turns to lie within half a turn of ``reference``."""
+    q = q.copy()
+    turns = np.round((q - reference) / (2 * np.pi))
+    q[continuous] -= 2 * np.pi * turns[continuous]
+    return q

@@ -1,0 +1,178 @@
+"""Motion planning for the Fetch arm, done entirely on the kinematics copy (nothing moves here).
+
+The world is summarised as axis-aligned boxes: the table top and each object's bounding box, copied
+into the :class:`sim.kinematics.Kinematics` client, where pybullet's closest-point queries check the
+arm's links (and the bounding box of a held object, carried in the hand) against them.
+
+- Straight lines (:meth:`Planner.line`): IK waypoints a centimetre apart, each seeded with the previous
+  one so the arm stays on one branch; a jump between neighbours means the line crosses a singularity
+  or a limit, and the line is refused.
+- Travel (:meth:`Planner.travel_path`): a straight joint-space move, or when that passes too close to
+  the table or an object, a route through fixed high configurations (``READY_Q``, ``UNTUCK_Q``). There
+  is no general sampling planner: on a table top these routes and a hover pose above the pre-grasp
+  (:meth:`Planner.clearance_height_m`) are enough, and they are fast and deterministic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as pb
+from scipy.spatial.transform import Rotation, Slerp
+
+from sim.kinematics import READY_Q, UNTUCK_Q, Kinematics, Pose, pose_error
+from sim.world import SimWorld
+
+LINE_STEP_M = 0.01
+"""Spacing of the IK waypoints of a straight-line move."""
+MAX_WAYPOINT_JUMP_RAD = 0.25
+"""Largest joint change between neighbouring line waypoints before the line is refused."""
+TRAVEL_MARGIN_M = 0.03
+"""How close the arm may pass to the table and objects during travel moves."""
+HOVER_CLEARANCE_M = 0.05
+"""A hover pose puts the fingertips this far above what lies below them."""
+FINGERTIP_M = 0.035
+"""How far the fingertips reach beyond gripper_link's origin along the approach."""
+_TABLE_THICKNESS_M = 0.05
+_SAMPLES_PER_RAD = 10.0
+
+
+class Planner:
+    """Plans on ``kinematics`` against a box model of ``world``; call :meth:`update` when things moved."""
+
+    def __init__(self, world: SimWorld, kinematics: Kinematics):
+        self.world = world
+        self.kinematics = kinematics
+        self.boxes: list[tuple[np.ndarray, np.ndarray]] = []
+        """(lower, upper) corners of the obstacles, the table first when there is one."""
+        self.bodies: list[int] = []
+        """pybullet body id of each obstacle (the table's too)."""
+
+    def update(self, held: int | None = None, hand: Pose | None = None) -> None:
+        """Rebuild the obstacles from the world. A ``held`` object is not an obstacle: its bounding box
+        travels with the hand (``hand`` is the current gripper_link pose)."""
+        boxes, bodies = [], []
+        table = self.world.table
+        if table is not None:
+            (cx, cy), (depth, width) = table.centre_m, table.size_m
+            boxes.append((np.array([cx - depth / 2, cy - width / 2, table.height_m - _TABLE_THICKNESS_M]),
+                          np.array([cx + depth / 2, cy + width / 2, table.height_m])))
+            bodies.append(table.body)
+        for obj in self.world.objects:
+            if obj.body != held:
+                boxes.append(_aabb(self.world, obj.body))
+                bodies.append(obj.body)
+        self.boxes, self.bodies = boxes, bodies
+        self.kinematics.set_obstacles(boxes)
+        if held is None or hand is None:
+            self.kinematics.attach_box(None)
+        else:
+            lo, hi = _aabb(self.world, held)
+            centre = hand.rotation.T @ ((lo + hi) / 2 - hand.position_m)
+            self.kinematics.attach_box((hi - lo) / 2, Pose(centre, hand.rotation.T))
+
+    def obstacle_indices(self, ignore: tuple[int, ...] = ()) -> list[int]:
+        """Indices of the obstacles whose bodies are not in ``ignore``."""
+        return [i for i, body in enumerate(self.bodies) if body not in ignore]
+
+    # ----- checks -----
+    def collides(self, q: np.ndarray, margin_m: float, ignore: tuple[int, ...] = ()) -> bool:
+        return bool(self.kinematics.collisions(q, margin_m, self.obstacle_indices(ignore)))
+
+    def clears(self, waypoints: list[np.ndarray], margin_m: float = TRAVEL_MARGIN_M, ignore: tuple[int, ...] = ()) -> bool:
+        """Whether the arm stays ``margin_m`` away from the obstacles (except ``ignore``) along the
+        joint-space path through ``waypoints``, sampled every 0.1 rad."""
+        indices = self.obstacle_indices(ignore)
+        for a, b in zip(waypoints[:-1], waypoints[1:]):
+            n = max(2, int(np.abs(b - a).max() * _SAMPLES_PER_RAD) + 1)
+            for s in np.linspace(0.0, 1.0, n):
+                if self.kinematics.collisions(a + s * (b - a), margin_m, indices):
+                    return False
+        return True
+
+    def clearance_height_m(self, xy_m: np.ndarray, ignore: tuple[int, ...] = (), radius_m: float = 0.03) -> float:
+        """Height above which fingertips at ``xy_m`` (give or take ``radius_m``) are HOVER_CLEARANCE_M
+        above every obstacle below them (0 where there is none)."""
+        tops = [
+            self.boxes[i][1][2] for i in self.obstacle_indices(ignore)
+            if np.all(xy_m > self.boxes[i][0][:2] - radius_m) and np.all(xy_m < self.boxes[i][1][:2] + radius_m)
+        ]
+        return float(max(tops) + HOVER_CLEARANCE_M) if tops else 0.0
+
+    # ----- paths -----
+    def line(
+        self, start_q: np.ndarray, goal: Pose, margin_m: float | None = None, ignore: tuple[int, ...] = (),
+    ) -> list[np.ndarray] | None:
+        """IK waypoints of a straight line from the hand pose at ``start_q`` to ``goal``; None when a
+        point has no solution, the arm would jump between neighbours, or (with ``margin_m``) a waypoint
+        comes closer than that to an obstacle not in ``ignore``."""
+        kin = self.kinematics
+        start_q = np.asarray(start_q, dtype=float)
+        start = kin.forward(start_q)
+        length = float(np.linalg.norm(goal.position_m - start.position_m))
+        angle = pose_error(start, goal)[1]
+        n = max(1, int(np.ceil(max(length / LINE_STEP_M, angle / np.radians(5.0)))))
+        slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([start.rotation, goal.rotation])))
+        path = [start_q]
+        for s in np.linspace(0.0, 1.0, n + 1)[1:]:
+            position = start.position_m + s * (goal.position_m - start.position_m)
+            q = kin.solve(position, slerp([s]).as_matrix()[0], seed=path[-1], restarts=False)
+            if q is None or np.abs(q - path[-1]).max() > MAX_WAYPOINT_JUMP_RAD:
+                return None
+            if margin_m is not None and self.collides(q, margin_m, ignore):
+                return None
+            path.append(q)
+        return path
+
+    def travel_path(
+        self, start_q: np.ndarray, goal_q: np.ndarray, margin_m: float = TRAVEL_MARGIN_M, ignore: tuple[int, ...] = (),
+    ) -> list[np.ndarray] | None:
+        """Joint-space waypoints from ``start_q`` to ``goal_q`` clear of the obstacles: straight, or
+        through READY_Q and UNTUCK_Q (to and from the stowed arm); None when no route is clear."""
+        start_q, goal_q = np.asarray(start_q, dtype=float), np.asarray(goal_q, dtype=float)
+        ready, untuck = np.array(READY_Q), np.array(UNTUCK_Q)
+        routes = (
+            [start_q, goal_q],
+            [start_q, ready, goal_q],
+            [start_q, untuck, ready, goal_q],
+            [start_q, ready, untuck, goal_q],
+            [start_q, untuck, goal_q],
+        )
+        for route in routes:
+            if self.clears(route, margin_m, ignore):
+                return route
+        return None
+
+    def approach_from_above(
+        self, pose: Pose, q: np.ndarray, start_q: np.ndarray, ignore: tuple[int, ...] = (),
+        below_m: float | None = None,
+    ) -> tuple[list[np.ndarray], list[np.ndarray]] | None:
+        """How to get the hand to ``pose`` (arm at ``q``) from ``start_q`` without sweeping through
+        anything: a travel path to a hover pose straight above ``pose``, clear of what lies below it,
+        and the straight line down from there (just ``[q]`` when ``pose`` is clear already). None when
+        there is no such way. ``below_m``: how far what the hand carries reaches below gripper_link
+        (default: the fingertips)."""
+        fingertip = pose.position_m + FINGERTIP_M * pose.rotation[:, 0]
+        lowest = fingertip[2] if below_m is None else min(fingertip[2], pose.position_m[2] - below_m)
+        rise = self.clearance_height_m(fingertip[:2], ignore) - lowest
+        for extra in (0.0, 0.05, 0.10, 0.15):
+            if rise + extra <= 0.0:
+                up, down = q, [q]
+            else:
+                hover = Pose(pose.position_m + [0.0, 0.0, max(rise, 0.0) + extra], pose.rotation)
+                up = self.kinematics.solve(hover.position_m, hover.rotation, seed=q)
+                if up is None:
+                    continue
+                down = self.line(up, pose, margin_m=0.0, ignore=ignore)
+                if down is None:
+                    continue
+            if self.collides(up, TRAVEL_MARGIN_M):
+                continue
+            travel = self.travel_path(start_q, up)
+            if travel is not None:
+                return travel, down
+        return None
+
+
+def _aabb(world: SimWorld, body: int) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = pb.getAABB(body, -1, physicsClientId=world.client)
+    return np.array(lo), np.array(hi)
