@@ -60,6 +60,7 @@ class DemonstrateScreen(RobotWork, Screen):
         self.program_name = name
         self.scene = scene
         self.plugins = {**PluginChoice().model_dump(), **(plugins or {})}
+        self._explicit_plugins = set(plugins or {})
         self.session: RobotSession | None = None
         self.demo: Demonstration | None = None
         self.placing = False
@@ -68,13 +69,17 @@ class DemonstrateScreen(RobotWork, Screen):
         self.notes: list[str] = []
 
     def compose(self) -> ComposeResult:
+        installed = self.app.known_plugins()
+        for kind, names in installed.items():  # a default that is not installed gives way to one that is
+            if kind not in self._explicit_plugins and self.plugins.get(kind) not in names and names:
+                self.plugins[kind] = names[0]
         yield Header()
         with Horizontal():
             scene = SceneView("Press l to look at the table.", id="scene")
             scene.border_title = "camera"
             yield scene
             with Vertical(id="side"):
-                yield PluginBar(self.app.known_plugins(), self.plugins, id="plugins")
+                yield PluginBar(installed, self.plugins, id="plugins")
                 objects = ObjectList(id="objects")
                 objects.border_title = "objects (1-9 or ↑↓ to pick)"
                 yield objects
