@@ -114,7 +114,7 @@ class PbdApp(App):
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         """Every action bound on the current screen, plus the app's own."""
         seen = set()
-        nodes = [screen] + [w for w in screen.query("*") if type(w).__module__.startswith("tui.")]
+        nodes = [screen] + [w for w in screen.query("*") if type(w).__module__.startswith("tui.")] + [self]
         for node in nodes:
             for binding in getattr(type(node), "BINDINGS", []):
                 if not isinstance(binding, Binding) or not binding.description or binding.action in seen:
