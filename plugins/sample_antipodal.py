@@ -2,38 +2,43 @@
 
 Over the environment cloud pc_e (the scene in the object's box padded by 0.03 m):
 
-1. Voxelise pc_e at 0.003 m (voxel centroids). Object voxels (those holding a segment point) keep that
-   resolution; the rest (table, neighbours) is thinned to 0.006 m, enough for collision checks.
-2. Surface normals by PCA over at most 30 nearest neighbours within 0.03 m (object and
-   non-object points separately), oriented towards the camera when the cloud says where it is,
-   otherwise away from the object's centroid (non-object points: along the table normal).
-3. Draw ``num_samples`` object voxels (seeded). At each, a local frame from the object points within
-   0.03 m: the PCA normal and a quadric fit whose least-curved direction is the hand axis on curved
-   patches. The object's principal axes projected on the tangent plane are added as hand axes too,
-   so flat faces of boxes get hands square to their edges (where the quadric's axis is arbitrary).
+1. Voxelise: the object's points at 0.003 m (voxel centroids, for normals and the antipodal test);
+   all of pc_e, object included, at 0.006 m for collision checks (fingers are 0.013 m wide).
+2. Object normals by PCA over at most 30 nearest neighbours within 0.03 m, oriented towards the
+   camera when the cloud says where it is (``cloud.camera``, or the origin of a camera-frame
+   cloud), otherwise away from the object's centroid.
+3. Draw ``num_samples`` object voxels (seeded). At each, the hand axes: the least-curved direction
+   of a quadric fitted to the object points within 0.03 m (on curved patches only), and the
+   object's principal axes projected on the tangent plane, so flat faces of boxes get hands square
+   to their edges (where the quadric's axis is arbitrary).
 4. For each hand axis, 8 hand orientations (approach = -normal turned about the axis by multiples of
-   45 degrees, agile_grasp's angles) and 10 finger placements across the closing direction. A hand
-   is kept when, within the hand height (0.058 m) around the sample: the fingers (0.013 m wide,
-   0.1 m apart inside, 0.126 m outside) and a palm block of ``palm_depth_m`` behind them are free of
-   points with the fingertips ``init_bite`` (0.005 m) past the first surface between the fingers; the
-   hand is then pushed in until a finger would touch a point or the palm the object (at most the
-   finger length, 0.024 m); the closing region holds at least ``min_region_points`` points, mostly the
-   object's. Among the feasible placements the one best centred on the object is taken.
+   45 degrees, agile_grasp's angles) and 10 finger placements across the closing direction, all in
+   one padded array per sample. Within the hand height (0.058 m) about the sample, a hand is kept
+   when: the fingers (0.013 m wide, 0.1 m apart inside, 0.126 m outside) and a palm block of
+   ``palm_depth_m`` behind them are free of points with the fingertips ``init_bite`` (0.005 m) past
+   the first surface between the fingers; that surface is within a finger length of the sample;
+   pushing the hand in (until a finger would touch a point, at most the finger length 0.024 m, where
+   the palm meets the object) is not stopped by the object itself (the object must lie between the
+   fingers, not under a fingertip); the closing region holds points, at least
+   ``min_object_fraction`` of them the object's and ``min_region_points`` fine object points. Among
+   the feasible placements the one best centred on the object is taken.
 5. Antipodal test (agile_grasp): a hand is *full* antipodal when more than 6 normals in its closing
    region lie within 20 degrees of each closing direction (pointing at each finger), *half* when only
-   one side has them.
-6. Reject approaches from below (approach . up > 0.3), from the far side of the object as seen by
-   the camera, and hands whose fingers or palm would dip under the table plane.
+   one side has them; hands with neither are dropped.
+6. Reject approaches from below (approach . up > 0.3, up = the table normal), from the far side of
+   the object as seen by the camera, and hands whose fingers or palm would dip under the table plane.
 7. Candidates: the full-antipodal hands; when fewer than ``min_full_hands`` exist (one camera seldom
-   sees two opposite faces of a box), the half-antipodal hands join them (``meta['antipodal']`` tells
+   sees two opposite faces of a box) the half-antipodal hands join them (``meta['antipodal']`` says
    which). Pose clustering (rail_grasp_calculation): hands within 0.02 m and a sign-invariant
-   quaternion distance min(|q1 - q2|, |q1 + q2|) < 0.1, densest first; clusters of more than 5
-   are kept as their mean pose. When fewer than ``min_clusters`` clusters form, the unclustered
-   hands are returned instead (at most ``max_candidates``, a seeded subset), flagged
+   quaternion distance min(|q1 - q2|, |q1 + q2|) < 0.1, densest first; clusters of more than 5 are
+   kept as their mean pose (``meta['cluster_size']``). Fallback: when fewer than ``min_clusters``
+   clusters form, the unclustered hands are added, thinned so that no two are within the clustering
+   thresholds (full ones and the best supported first), up to ``max_candidates`` in all, flagged
    ``meta['clustered'] = False``.
 
 Grasps are gripper_link poses: x the approach, y the closing direction, z the hand axis, the origin
-between the finger pads (half a finger length behind the fingertips). Deterministic for a given input.
+between the finger pads (half a finger length behind the fingertips). Deterministic for a given input
+and ``seed``.
 """
 
 from __future__ import annotations

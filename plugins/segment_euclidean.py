@@ -128,12 +128,10 @@ class EuclideanSegmenter:
         basis = plane_basis(plane[:3])
         hull = self._table_hull(points[inliers] @ basis.T, rng)
         candidates = (heights > self.min_height_m) & (heights < self.max_height_m)
-        table_mask = inliers.copy()
         if hull is not None:
             cand_idx = np.flatnonzero(candidates)
             candidates[cand_idx[~_inside(hull, points[cand_idx] @ basis.T)]] = False
-            inl_idx = np.flatnonzero(inliers)
-            table_mask[inl_idx[~_inside(hull, points[inl_idx] @ basis.T)]] = False
+        table_mask = inliers  # every plane inlier counts as support, coplanar surfaces included
         timings["crop_s"] = time.perf_counter() - start - timings["plane_s"]
 
         cand_idx = np.flatnonzero(candidates)

@@ -36,7 +36,7 @@ class OracleSegmenter:
             raise PluginFailed(
                 "segmenter", self.name, "the cloud has no ground-truth labels (only the simulator or a labelled dataset provides them)"
             )
-        labels = np.asarray(cloud.labels).reshape(-1)
+        labels = np.asarray(cloud.labels).reshape(-1).astype(np.int64)  # the simulator gives uint16
         valid = np.isfinite(cloud.flat_xyz()).all(axis=1)
         object_index = np.where(valid & (labels >= 10), labels // 10 - 1, -1)
         segments = []

@@ -13,7 +13,7 @@ from pbd.plugins import PluginRegistry, make_manager
 from plugins.segment_oracle import OracleSegmenter
 
 
-def labelled_cloud(labels, nan_labels=()):
+def labelled_cloud(labels, nan_labels=(), dtype=np.int64):
     """A 1-D cloud: label l gets 20 points on the table plane (labels 1-9) or above it; points whose
     label is in ``nan_labels`` are NaN (invalid) instead."""
     rng = np.random.default_rng(0)
@@ -26,25 +26,26 @@ def labelled_cloud(labels, nan_labels=()):
         xyz.append(p)
         lab.append(np.full(20, label))
     xyz = np.vstack(xyz).astype(np.float32)
-    return PointCloud(xyz_m=xyz, rgb=np.zeros((len(xyz), 3), np.uint8), labels=np.concatenate(lab))
+    return PointCloud(xyz_m=xyz, rgb=np.zeros((len(xyz), 3), np.uint8), labels=np.concatenate(lab).astype(dtype))
 
 
 @pytest.mark.parametrize(
-    "labels, nan_labels, expected_objects",
+    "labels, nan_labels, expected_objects, dtype",
     [
-        ([1, 20, 30], (), [1, 2]),  # the table, object 1 (labels 20-29) and object 2 (30-39)
-        ([1, 2, 20, 21, 30], (), [1, 2]),  # disjoint parts 20 and 21 are one object; labels 1-9 are all table
-        ([1, 20, 30, 101], (101,), [1, 2]),  # one mOSD scene labels its NaN points 101: NaN wins
-        ([0, 1, 40], (), [3]),  # label 0 is nothing; object 3 alone is segment 1
-        ([1], (), []),  # only the table
+        ([1, 20, 30], (), [1, 2], np.int64),  # the table, object 1 (labels 20-29) and object 2 (30-39)
+        ([0, 1, 20], (), [1], np.uint16),  # the simulator's unsigned labels: 0 and 1 must not wrap around
+        ([1, 2, 20, 21, 30], (), [1, 2], np.int64),  # disjoint parts 20 and 21 are one object; labels 1-9 are all table
+        ([1, 20, 30, 101], (101,), [1, 2], np.int64),  # one mOSD scene labels its NaN points 101: NaN wins
+        ([0, 1, 40], (), [3], np.int64),  # label 0 is nothing; object 3 alone is segment 1
+        ([1], (), [], np.int64),  # only the table
     ],
 )
-def test_segments_follow_the_labels(labels, nan_labels, expected_objects):
-    cloud = labelled_cloud(labels, nan_labels)
+def test_segments_follow_the_labels(labels, nan_labels, expected_objects, dtype):
+    cloud = labelled_cloud(labels, nan_labels, dtype)
     result = OracleSegmenter().segment(cloud)
     assert result.meta["object_index"] == expected_objects, f"expected objects {expected_objects}"
     assert [s.id for s in result.segments] == list(range(1, len(expected_objects) + 1)), "expected ids from 1"
-    flat_labels = cloud.labels.reshape(-1)
+    flat_labels = cloud.labels.reshape(-1).astype(np.int64)
     for segment, k in zip(result.segments, expected_objects):
         assert set(flat_labels[segment.indices] // 10 - 1) == {k}, f"expected segment {segment.id} to be object {k}"
         assert np.isfinite(segment.points_m).all(), "expected only finite points"
