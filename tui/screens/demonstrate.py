@@ -9,6 +9,7 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer, Header, Static
 
+from pbd.errors import UnreachableError
 from pbd.program import PluginChoice
 from tui.messages import SceneClicked
 from tui.render.scene import pixel_point_m
@@ -226,7 +227,16 @@ class DemonstrateScreen(RobotWork, Screen):
             return
         grasp = self.demo.pending.grasp_set.ranked[choice].grasp
         self.in_robot(f"execute grasp {choice + 1}", lambda: self.demo.select_grasp(choice),
-                      lambda summary: self._grasped(summary, grasp), lambda exc: self.demo.cancel_grasps())
+                      lambda summary: self._grasped(summary, grasp), self._grasp_failed)
+
+    def _grasp_failed(self, exc: BaseException) -> None:
+        """An unreachable candidate was not tried: choose again. A grasp that was tried and failed may
+        have moved the object: look again first."""
+        if isinstance(exc, UnreachableError) and self.demo.pending is not None:
+            self._show_grasps(self.demo.pending)
+        else:
+            self.demo.cancel_grasps()
+            self.notify("Look (l) and segment (s) again before the next try.", severity="warning")
 
     def _grasped(self, summary: str, grasp) -> None:
         self.notes.append("(object landmark recorded)")
