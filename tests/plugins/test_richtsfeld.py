@@ -1,0 +1,225 @@
+"""The ``richtsfeld`` segmenter: patches, relations, grouping, model files, training, the plugin hooks.
+
+Synthetic scenes are ray-cast 640x480 frames (:func:`pbd.bench_perception.synthetic_tabletop_cloud`:
+a table seen by a head camera at 1.3 m, a floor and a wall beyond it), with 2 mm depth noise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pytest
+
+import plugins.segment_richtsfeld as richtsfeld
+from pbd.bench_perception import TABLE_TOP_M as Z
+from pbd.bench_perception import Box, Cylinder, synthetic_tabletop_cloud
+from pbd.cloud import PointCloud
+from pbd.errors import DatasetError, ModelError
+from pbd.mosd import default_dataset_dir
+from pbd.plugins import PluginRegistry, make_manager
+from pbd.segmetrics import score_scene, segment_ids
+from plugins.segment_richtsfeld.grid import make_grid, organise
+from plugins.segment_richtsfeld.grouping import group
+from plugins.segment_richtsfeld.patches import PLANE, PatchParams, make_patches
+from plugins.segment_richtsfeld.relations import ASSEMBLY_FEATURES, STRUCTURAL_FEATURES, compute
+from plugins.segment_richtsfeld.segmenter import FILL_ITERATIONS, RichtsfeldSegmenter, analyse
+from plugins.segment_richtsfeld.svm_model import (
+    DEFAULT_MODEL_PATH,
+    GridParams,
+    PriorStats,
+    RelationModel,
+    clutter_factor,
+    load_model,
+)
+from plugins.segment_richtsfeld.table import find_table
+
+MOSD = default_dataset_dir()
+needs_mosd = pytest.mark.skipif(
+    not (MOSD / "learn" / "learn0.pcd").exists(), reason=f"mOSD learn set not found at {MOSD} (set PBD_MOSD)"
+)
+
+RED, YELLOW, BLUE = (200, 40, 40), (200, 160, 40), (40, 90, 200)
+SCENES = {
+    # two boxes side by side, touching, the right one turned: two objects
+    "touching, turned": [Box((0.75, -0.05, Z + 0.06), (0.08, 0.10, 0.12), 0.0, RED), Box((0.76, 0.06, Z + 0.05), (0.08, 0.10, 0.10), 0.4, YELLOW)],
+    # two boxes touching side by side, one set 3 cm further back: two objects
+    "touching, stepped": [Box((0.75, -0.05, Z + 0.06), (0.08, 0.10, 0.12), 0.0, RED), Box((0.78, 0.05, Z + 0.05), (0.08, 0.10, 0.10), 0.0, YELLOW)],
+    # a small box on a large one: two objects
+    "stacked": [Box((0.75, 0.0, Z + 0.04), (0.16, 0.16, 0.08), 0.3, RED), Box((0.75, 0.0, Z + 0.13), (0.06, 0.08, 0.10), 0.0, BLUE)],
+    # one box showing three faces: one object, not three
+    "one box": [Box((0.75, 0.0, Z + 0.06), (0.08, 0.10, 0.12), 0.5, RED)],
+    # a can next to a box, apart: two objects
+    "can and box": [Cylinder((0.72, 0.12, Z), 0.04, 0.10, BLUE), Box((0.75, -0.08, Z + 0.06), (0.06, 0.10, 0.12), 0.4, RED)],
+}
+
+
+def scene(name: str) -> PointCloud:
+    return synthetic_tabletop_cloud(SCENES[name], noise_m=0.002, seed=1)
+
+
+@pytest.fixture(scope="module")
+def segmenter() -> RichtsfeldSegmenter:
+    return RichtsfeldSegmenter()
+
+
+@pytest.mark.parametrize("name", list(SCENES))
+def test_synthetic_scenes_give_one_segment_per_object(segmenter, name):
+    cloud = scene(name)
+    result = segmenter.segment(cloud)
+    scores = score_scene(cloud.labels, segment_ids(result.segments, cloud.valid_mask().size), cloud.valid_mask())
+    assert len(result.segments) == scores.objects, f"{name}: expected {scores.objects} segments, got {len(result.segments)}"
+    assert scores.f > 0.95, f"{name}: expected Overlap F > 0.95, got {scores.f:.3f}"
+
+
+def test_table_is_not_an_object_and_its_plane_is_reported(segmenter):
+    cloud = scene("one box")
+    result = segmenter.segment(cloud)
+    a, b, c, d = result.table_plane
+    assert c == pytest.approx(1.0, abs=0.01) and -d == pytest.approx(Z, abs=0.005)  # z = 0.72, normal up
+    table_points = set(np.flatnonzero(cloud.labels.reshape(-1) == 1))
+    assert len(table_points & set(result.table_indices.tolist())) > 0.9 * len(result.table_indices)
+    box = set(result.segments[0].indices.tolist())
+    assert len(table_points & box) < 0.02 * len(box), "the box segment should hold (almost) no table points"
+
+
+def test_a_box_gives_planar_face_patches_that_relate_convexly():
+    cloud = scene("one box")
+    grid = make_grid(cloud)
+    patches = make_patches(grid, PatchParams())
+    table = find_table(grid, patches)
+    faces = table.objects
+    assert len(faces) >= 2, "expected the visible faces of the box as separate patches"
+    assert (patches.kind[faces] == PLANE).all()
+    from plugins.segment_richtsfeld.grid import fill_labels
+
+    rel = compute(grid, fill_labels(grid, patches.labels, FILL_ITERATIONS), patches, table.objects)
+    curvature = rel.structural[:, STRUCTURAL_FEATURES.index("border_curv_mean")]
+    assert len(curvature) >= 1 and (curvature > 0.5).all(), f"faces of one box meet convexly, got {curvature}"
+
+
+def test_touching_boxes_meet_concavely_or_with_a_step():
+    cloud = scene("touching, stepped")
+    a = analyse(cloud, GridParams(), PatchParams())
+    box_of_patch = _majority_object(cloud, a)
+    s = a.relations
+    between = box_of_patch[s.structural_pairs[:, 0]] != box_of_patch[s.structural_pairs[:, 1]]
+    step = s.structural[:, STRUCTURAL_FEATURES.index("border_step")]
+    curv = s.structural[:, STRUCTURAL_FEATURES.index("border_curv_mean")]
+    assert ((step[between] > 0.005) | (curv[between] < 0)).all(), "relations between the boxes look like one box"
+
+
+def _majority_object(cloud, a) -> np.ndarray:
+    from plugins.segment_richtsfeld.train import patch_objects
+
+    return patch_objects(cloud, a)
+
+
+def test_unorganised_clouds_are_organised_by_projection():
+    cloud = scene("one box")
+    flat = PointCloud(cloud.flat_xyz()[cloud.valid_mask()], cloud.flat_rgb()[cloud.valid_mask()], camera=cloud.camera)
+    xyz, _, index, _ = organise(flat)
+    assert xyz.shape == (480, 640, 3)
+    assert (index >= 0).sum() > 0.99 * len(flat.xyz_m)
+
+
+GROUPING_CASES = [
+    # (patches, pairs, P(same), expected components): two confident links chain three patches
+    (3, [(0, 1), (1, 2)], [0.9, 0.8], [0, 0, 0]),
+    # a doubtful link (P = 0.4) does not merge two lone patches (threshold k / 1 = 0.5)
+    (2, [(0, 1)], [0.4], [0, 1]),
+    # after a merge, |C| = 2 lowers the threshold: P = 0.6 (w = 0.4) no longer joins a third patch
+    (3, [(0, 1), (1, 2)], [1.0, 0.6], [0, 0, 1]),
+    # no relations: every patch is its own object
+    (3, [], [], [0, 1, 2]),
+]
+
+
+@pytest.mark.parametrize("n, pairs, p, expected", GROUPING_CASES)
+def test_felzenszwalb_huttenlocher_grouping(n, pairs, p, expected):
+    comps = group(n, np.array(pairs, dtype=int).reshape(-1, 2), np.array(p, dtype=float))
+    assert comps.tolist() == expected
+
+
+def test_clutter_factor_only_ever_lowers_the_odds():
+    stats = PriorStats(same_rate=0.2, pairs_per_patch=1.0)
+    assert clutter_factor(stats, pairs=5, patches=10) == 1.0  # sparser than training
+    # four times the density: the share of same-object relations falls from 0.2 to 0.05
+    assert clutter_factor(stats, pairs=40, patches=10) == pytest.approx((0.05 / 0.95) / (0.2 / 0.8))
+
+
+def test_missing_model_file_is_a_model_error_naming_it(tmp_path):
+    path = tmp_path / "nope.joblib"
+    with pytest.raises(ModelError, match="nope.joblib: file not found"):
+        load_model(path)
+    with pytest.raises(ModelError, match="nope.joblib"):
+        RichtsfeldSegmenter(path).segment(scene("one box"))
+
+
+def test_corrupt_model_file_is_a_model_error_naming_it(tmp_path):
+    path = tmp_path / "broken.joblib"
+    path.write_bytes(b"\x80\x04 this is not a pickle")
+    with pytest.raises(ModelError, match="broken.joblib: corrupt or not a model file"):
+        load_model(path)
+
+
+def test_model_with_other_features_or_version_is_refused(tmp_path):
+    import joblib
+
+    good = joblib.load(DEFAULT_MODEL_PATH)
+    cases = {
+        "features.joblib": {**good, "structural_features": good["structural_features"][:-1]},  # a feature less
+        "version.joblib": {**good, "version": good["version"] + 1},  # a newer format
+        "other.joblib": {"something": "else"},  # not our model at all
+    }
+    expected = {"features.joblib": "differ from the plugin", "version.joblib": "model format version", "other.joblib": "not a"}
+    for name, content in cases.items():
+        joblib.dump(content, tmp_path / name)
+        with pytest.raises(ModelError, match=expected[name]) as info:
+            load_model(tmp_path / name)
+        assert name in str(info.value), f"{name}: the error should name the file"
+
+
+def test_default_model_ships_with_provenance():
+    model = load_model()
+    assert isinstance(model, RelationModel)
+    for key in ("data", "command", "date", "scenes", "relations"):
+        assert key in model.provenance, f"default model lacks provenance {key!r}"
+    assert len(STRUCTURAL_FEATURES) and len(ASSEMBLY_FEATURES)
+    assert DEFAULT_MODEL_PATH.stat().st_size < 2_000_000, "the shipped model should stay small"
+
+
+def _train_args(*argv: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    commands = parser.add_subparsers()
+    richtsfeld.pbd_add_commands(commands=commands, bench=None)
+    return parser.parse_args(["segmenter", "train", *argv])
+
+
+@needs_mosd
+def test_train_command_on_two_mosd_scenes(tmp_path, capsys):
+    out = tmp_path / "model.joblib"
+    args = _train_args("--dataset", str(MOSD), "--scenes", "learn0,learn40", "--out", str(out), "--c", "10", "--gamma", "0.2")
+    assert args.func(args) == 0
+    model = load_model(out)
+    assert model.provenance["scenes"] == ["learn0", "learn40"]
+    assert "segmenter train" in model.provenance["command"]
+    result = RichtsfeldSegmenter(out).segment(scene("can and box"))
+    assert len(result.segments) >= 1
+    assert "model written to" in capsys.readouterr().out
+
+
+def test_train_command_with_a_missing_dataset_names_the_path(tmp_path):
+    args = _train_args("--dataset", str(tmp_path / "absent"), "--out", str(tmp_path / "m.joblib"))
+    with pytest.raises(DatasetError, match="absent: directory not found"):
+        args.func(args)
+
+
+def test_plugin_registers_the_segmenter_and_the_train_command():
+    registry = PluginRegistry(make_manager([richtsfeld], load_entry_points=False))
+    assert registry.names("segmenter") == ["richtsfeld"]
+    seg = registry.get("segmenter", "richtsfeld")
+    assert seg.name == "richtsfeld" and seg.version
+    args = _train_args("--out", "m.joblib")
+    assert args.func.__name__ == "run_train"
