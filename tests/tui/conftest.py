@@ -27,6 +27,7 @@ def make_app(tmp_path: Path, registry):
     from tui.app import PbdApp
 
     doubles.BACKEND.step_delay_s = 0.0
+    doubles.BACKEND.gate = None
     doubles.BACKEND.opened.clear()
 
     def make(**kwargs):

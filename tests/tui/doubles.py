@@ -104,6 +104,9 @@ class FakeRobot:
     calls: list[str] = field(default_factory=list)
     safe_calls: int = 0
     thread_names: set[str] = field(default_factory=set)
+    gate: threading.Event | None = None
+    """When set, ``execute_grasp`` waits for it (and sets ``grasping`` first)."""
+    grasping: threading.Event = field(default_factory=threading.Event)
 
     def _act(self, what: str) -> None:
         self.calls.append(what)
@@ -128,6 +131,9 @@ class FakeRobot:
 
     def execute_grasp(self, grasp: Grasp) -> GraspOutcome:
         self._act("grasp")
+        if self.gate is not None:  # a test holds the grasp until it has pressed stop
+            self.grasping.set()
+            self.gate.wait(timeout=10)
         for obj in self.objects:
             lo, hi = obj.box()
             if np.all(grasp.position_m >= lo - 0.01) and np.all(grasp.position_m <= hi + 0.01):
@@ -157,11 +163,12 @@ class FakeBackend:
 
     def __init__(self):
         self.step_delay_s = 0.0
+        self.gate: threading.Event | None = None
         self.opened: list[FakeRobot] = []
 
     @contextlib.contextmanager
     def open(self, scene, seed, gui: bool = False):
-        robot = FakeRobot(default_objects(seed), step_delay_s=self.step_delay_s)
+        robot = FakeRobot(default_objects(seed), step_delay_s=self.step_delay_s, gate=self.gate)
         self.opened.append(robot)
         yield robot
 

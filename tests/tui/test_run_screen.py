@@ -4,6 +4,7 @@ the state the previous steps left; a failing plugin shows as a notification and 
 from __future__ import annotations
 
 import asyncio
+import threading
 
 from tests.tui import doubles
 from tests.tui.helpers import screen_name, wait_until
@@ -14,7 +15,7 @@ def test_run_stopped_midway(make_app, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     path = write(tmp_path / "programs")
     before = path.read_bytes()
-    doubles.BACKEND.step_delay_s = 0.25  # every motion takes a while, so the stop lands mid-run
+    gate = doubles.BACKEND.gate = threading.Event()  # the grasp waits until stop has been pressed
 
     async def scenario():
         app = make_app()
@@ -23,13 +24,16 @@ def test_run_stopped_midway(make_app, tmp_path, monkeypatch):
             await wait_until(pilot, lambda: screen_name(app) == "RunScreen")
             run = app.screen
             await pilot.press("r")
-            await wait_until(pilot, lambda: run.status.get("look", ("",))[0] == "ok", what="the look step")
-            await pilot.press("x")
+            await wait_until(pilot, lambda: doubles.BACKEND.opened and doubles.BACKEND.opened[-1].grasping.is_set(),
+                             what="the robot to be grasping")
+            await pilot.press("x")  # mid-run: during the select-grasp step
+            await pilot.pause()
+            gate.set()
             await wait_until(pilot, lambda: run.outcome is not None, what="the run to end")
             assert not run.outcome.success and "stopped" in run.outcome.reason
             assert "stopped" in str(run.query_one("#outcome").render())
             statuses = [run.status.get(s.id, ("pending",))[0] for s in run.program.steps]
-            assert statuses[0] == "ok" and "stopped" in statuses and statuses[-1] != "ok", statuses
+            assert statuses == ["ok", "ok", "ok", "ok", "stopped"], "the grasp finished, then the run stopped"
             robot = doubles.BACKEND.opened[-1]
             assert robot.safe_calls >= 1, "the robot was made safe"
             assert "place" not in robot.calls, "the run ended before placing"
