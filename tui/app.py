@@ -30,13 +30,15 @@ class PbdApp(App):
     ]
 
     def __init__(self, programs_dir: Path = Path("programs"), runs_dir: Path | None = Path("runs"), seed: int = 0,
-                 open_program: Path | None = None, registry=None, backend: str = "sim"):
+                 open_program: Path | None = None, registry=None, backend: str = "sim", scene: str | None = None):
         super().__init__()
         self.programs_dir = Path(programs_dir)
         self.runs_dir = Path(runs_dir) if runs_dir is not None else None
         self.seed = seed
         self.open_program = open_program
         self.backend = backend
+        self.scene = scene
+        """Scene for new demonstrations (None: the backend's default)."""
         self._plugin_registry = registry
         self.robot_thread = RobotThread()
 
@@ -76,7 +78,7 @@ class PbdApp(App):
     def open_demonstration(self, name: str, scene: str | None = None, plugins: dict | None = None) -> None:
         from tui.screens.demonstrate import DemonstrateScreen
 
-        self.push_screen(DemonstrateScreen(name, scene=scene, plugins=plugins))
+        self.push_screen(DemonstrateScreen(name, scene=scene or self.scene, plugins=plugins))
 
     def open_run(self, path_or_document) -> None:
         from tui.screens.run import RunScreen

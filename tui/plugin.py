@@ -25,12 +25,15 @@ def pbd_add_commands(commands: "argparse._SubParsersAction", bench: "argparse._S
     )
     parser.add_argument("--runs", type=Path, default=Path("runs"), metavar="DIR", help="where run records go (default: runs/)")
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="the simulator seed (default: 0)")
+    parser.add_argument("--scene", metavar="SCENE", help="scene for new demonstrations (default: the backend's)")
+    parser.add_argument("--backend", default="sim", metavar="NAME", help="robot backend (default: sim)")
     parser.set_defaults(func=_run_tui)
 
 
 def _run_tui(args: argparse.Namespace) -> int:
     from tui.app import PbdApp  # Textual is imported here, not at plugin load
 
-    app = PbdApp(programs_dir=args.programs, runs_dir=args.runs, seed=args.seed, open_program=args.program)
+    app = PbdApp(programs_dir=args.programs, runs_dir=args.runs, seed=args.seed, open_program=args.program,
+                 backend=args.backend, scene=args.scene)
     app.run()
     return int(app.return_code or 0)

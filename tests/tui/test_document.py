@@ -67,4 +67,5 @@ def test_save_keeps_the_users_key_order(doc):
     assert list(saved) == list(yaml.safe_load(PICK_AND_PLACE)), "top-level keys in the user's order"
     assert list(saved["steps"][2]) == ["id", "action", "object", "ranker"], "new keys after the user's"
     assert saved["steps"][4]["offset_m"] == [0.0, 0.0, 0.02]
+    assert "plugins: {segmenter: oracle, sampler: fake-faces}" in text, "a flow-style mapping stays so"
     assert not doc.dirty

@@ -43,11 +43,15 @@ class ProgramDocument:
         self.saved_data = copy.deepcopy(data)
         self.errors: list[ProgramError] = []
         self.program: Program | None = None
+        self.original: Program | None = None
+        """The program as loaded, whose layout (flow-style mappings) saving carries over."""
         self.validate()
 
     @classmethod
     def from_program(cls, program: Program, path: Path | None, known_plugins=None) -> "ProgramDocument":
-        return cls(yaml.safe_load(dump_program(program)), path, known_plugins)
+        doc = cls(yaml.safe_load(dump_program(program)), path, known_plugins)
+        doc.original = program
+        return doc
 
     @classmethod
     def open(cls, path: Path, known_plugins=None) -> "ProgramDocument":
@@ -197,8 +201,31 @@ class ProgramDocument:
         program, errors = self.check(self.data)
         if program is None:
             raise ProgramValidationError(str(path), errors)
+        if self.original is not None:
+            _carry_flow_style(self.original, program)
         path.parent.mkdir(parents=True, exist_ok=True)
         save_program(program, path)
+        self.original = program
         self.path = path
         self.saved_data = copy.deepcopy(self.data)
         return path
+
+
+def _carry_flow_style(old, new) -> None:
+    """Mappings the user wrote in flow style (``plugins: {segmenter: oracle}``) stay so: the flags the
+    loader remembered on ``old`` are copied to the same places in ``new`` (steps matched by id)."""
+    from pydantic import BaseModel
+
+    def copy(a, b) -> None:
+        if not (isinstance(a, BaseModel) and isinstance(b, BaseModel)) or type(a) is not type(b):
+            return
+        b._flow_style = a._flow_style
+        for name in type(b).model_fields:
+            if name != "steps":
+                copy(getattr(a, name, None), getattr(b, name, None))
+
+    copy(old, new)
+    old_steps = {s.id: s for s in old.steps}
+    for step in new.steps:
+        if step.id in old_steps:
+            copy(old_steps[step.id], step)
