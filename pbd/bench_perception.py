@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from pbd.cloud import CameraInfo, PointCloud
 from pbd.geometry import rotation_z
@@ -118,10 +119,16 @@ def synthetic_tabletop_cloud(
 ) -> PointCloud:
     """An organised XYZRGB cloud of a 1.0 x 1.2 m table (top at 0.72 m, 0.5-1.5 m ahead) carrying
     ``objects`` (default :func:`default_scene`), a floor at z = 0 and a wall at x = 1.9 m."""
-    objects = default_scene() if objects is None else objects
+    with threadpool_limits(limits=1, user_api="blas"):  # many small products: threads only contend
+        return _render(default_scene() if objects is None else objects, eye_m, target_m, noise_m, seed, width_px, height_px)
+
+
+def _render(objects, eye_m, target_m, noise_m, seed, width_px, height_px) -> PointCloud:
     camera = look_at_camera(eye_m, target_m, width_px, height_px)
     u, v = np.meshgrid(np.arange(width_px), np.arange(height_px))
-    rays_cam = np.stack([(u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, np.ones_like(u, float)], -1)
+    rays_cam = np.stack(
+        [(u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, np.ones_like(u, float)], axis=-1
+    )
     dirs = rays_cam.reshape(-1, 3) @ camera.base_from_camera[:3, :3].T
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     origin = camera.base_from_camera[:3, 3]
@@ -174,42 +181,52 @@ def run(quick: bool) -> dict:
     """Time ``euclidean`` segmentation per 640x480 frame and antipodal sampling + metrics + pointwise
     ranking per object on synthetic clouds. ``quick`` uses 2 frames and 1 repeat instead of 5 and 3.
 
-    Returns ``{"segmentation": {...}, "grasping": {...}}`` with seconds (median and max) and counts.
+    Returns ``{"segmentation": {...}, "grasping": {...}}``: wall-clock seconds (median, max) and
+    process CPU seconds (median; on a shared machine wall time includes waiting for a core), the
+    segments per frame and the candidates per object.
     """
     from pbd.features import object_features
+    from pbd.grasp import FETCH_GRIPPER
     from pbd.metrics import environment_points, grasp_metrics
     from pbd.plugin_types import RankingContext
     from plugins.rank_pointwise import PointwiseRanker
     from plugins.sample_antipodal import AntipodalSampler
     from plugins.segment_euclidean import EuclideanSegmenter
-    from pbd.grasp import FETCH_GRIPPER
 
     frames = 2 if quick else 5
     repeats = 1 if quick else 3
     segmenter, sampler, ranker = EuclideanSegmenter(), AntipodalSampler(), PointwiseRanker()
-    seg_times, grasp_times, n_segments, n_candidates = [], [], [], []
+    seg_wall, seg_cpu, grasp_wall, grasp_cpu = [], [], [], []
+    n_segments, n_candidates = [], []
     for frame in range(frames):
         cloud = synthetic_tabletop_cloud(noise_m=0.001, seed=frame, eye_m=(0.15, 0.03 * frame, 1.30))
         for _ in range(repeats):
-            start = time.perf_counter()
+            wall, cpu = time.perf_counter(), time.process_time()
             segmentation = segmenter.segment(cloud)
-            seg_times.append(time.perf_counter() - start)
+            seg_wall.append(time.perf_counter() - wall)
+            seg_cpu.append(time.process_time() - cpu)
         n_segments.append(len(segmentation.segments))
-        up = segmentation.table_plane[:3] if segmentation.table_plane is not None else (0, 0, 1)
+        up = segmentation.table_plane[:3] if segmentation.table_plane is not None else (0.0, 0.0, 1.0)
         for segment in segmentation.segments:
-            start = time.perf_counter()
+            wall, cpu = time.perf_counter(), time.process_time()
             grasps = sampler.sample(cloud, segmentation, segment, FETCH_GRIPPER)
             env = environment_points(cloud, segment)
             metrics = grasp_metrics(grasps, env, segment.points_m)
             context = RankingContext(grasps, metrics, object_features(segment, up=up), segment, env, seed=0)
             ranker.rank(context)
-            grasp_times.append(time.perf_counter() - start)
+            grasp_wall.append(time.perf_counter() - wall)
+            grasp_cpu.append(time.process_time() - cpu)
             n_candidates.append(len(grasps))
 
-    def summary(values):
-        return {"median_s": float(np.median(values)), "max_s": float(np.max(values)), "n": len(values)}
+    def summary(wall, cpu):
+        return {
+            "median_s": float(np.median(wall)),
+            "max_s": float(np.max(wall)),
+            "median_cpu_s": float(np.median(cpu)),
+            "n": len(wall),
+        }
 
     return {
-        "segmentation": {**summary(seg_times), "segments_per_frame": n_segments, "frame_px": [640, 480]},
-        "grasping": {**summary(grasp_times), "candidates_per_object": n_candidates},
+        "segmentation": {**summary(seg_wall, seg_cpu), "segments_per_frame": n_segments, "frame_px": [640, 480]},
+        "grasping": {**summary(grasp_wall, grasp_cpu), "candidates_per_object": n_candidates},
     }

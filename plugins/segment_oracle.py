@@ -34,7 +34,9 @@ class OracleSegmenter:
     def segment(self, cloud: PointCloud) -> Segmentation:
         if cloud.labels is None:
             raise PluginFailed(
-                "segmenter", self.name, "the cloud has no ground-truth labels (only the simulator or a labelled dataset provides them)"
+                "segmenter",
+                self.name,
+                "the cloud has no ground-truth labels (only the simulator or a labelled dataset provides them)",
             )
         labels = np.asarray(cloud.labels).reshape(-1).astype(np.int64)  # the simulator gives uint16
         valid = np.isfinite(cloud.flat_xyz()).all(axis=1)

@@ -50,7 +50,7 @@ def seen_again(segment: Segment, d_dims=(0.012, -0.015, 0.01), d_lab=(2.0, -2.0,
 def test_landmark_from_segment_is_rounded_for_yaml():
     segment = scene()[0]
     mark = landmark_from_segment(segment)
-    assert np.allclose(mark.dimensions_m, (0.12, 0.10, 0.06), atol=0.004), f"expected the box size, got {mark.dimensions_m}"
+    assert np.allclose(mark.dimensions_m, (0.12, 0.10, 0.06), atol=0.004), f"expected the box size: {mark.dimensions_m}"
     assert np.allclose(mark.color_lab, mean_lab(segment.colors), atol=0.05), "expected the mean Lab colour"
     assert np.allclose(mark.position_m, segment.center_m, atol=0.0005), "expected the box centre as position"
     for value in (*mark.dimensions_m, *mark.position_m):

@@ -134,7 +134,9 @@ def test_m4_m5_distances_over_the_half_diagonal(offset_m, expected_m4, expected_
 
 def test_metrics_are_in_range_and_vectorised():
     rng = np.random.default_rng(3)
-    grasps = [grasp(BOX_CENTRE + rng.normal(0, 0.1, 3), matrix_from_rpy(*rng.uniform(-np.pi, np.pi, 3))) for _ in range(50)]
+    grasps = [
+        grasp(BOX_CENTRE + rng.normal(0, 0.1, 3), matrix_from_rpy(*rng.uniform(-np.pi, np.pi, 3))) for _ in range(50)
+    ]
     m = grasp_metrics(grasps, ENV, OBJECT)
     assert m.shape == (50, 5), f"expected one row of five metrics per grasp, got {m.shape}"
     assert (m >= 0).all() and (m <= 1).all(), "expected every metric in [0, 1]"

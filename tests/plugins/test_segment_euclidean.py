@@ -45,7 +45,8 @@ def tabletop(boxes, crumbs=False, clutter=True):
         parts.append(box_on_table(centre, size))
         owners.append(np.full(len(parts[-1]), k))
     if crumbs:
-        parts.append(np.random.default_rng(0).uniform([0.5, -0.4, TABLE_Z + 0.01], [0.52, -0.38, TABLE_Z + 0.02], (60, 3)))
+        crumb = np.random.default_rng(0).uniform([0.5, -0.4, TABLE_Z + 0.01], [0.52, -0.38, TABLE_Z + 0.02], (60, 3))
+        parts.append(crumb)
         owners.append(np.full(60, -2))
     xyz = np.vstack(parts).astype(np.float32)
     owner = np.concatenate(owners)
@@ -70,7 +71,8 @@ BOX_B = ((0.80, -0.15), (0.08, 0.08, 0.05))
 def test_segments_of_boxes_on_a_table(boxes, crumbs, expected_segments):
     cloud, truth = tabletop(boxes, crumbs)
     result = EuclideanSegmenter().segment(cloud)
-    assert len(result.segments) == expected_segments, f"expected {expected_segments} segments, got {len(result.segments)}"
+    got = len(result.segments)
+    assert got == expected_segments, f"expected {expected_segments} segments, got {got}"
     assert [s.id for s in result.segments] == list(range(1, expected_segments + 1)), "expected ids numbered from 1"
     assert result.table_plane is not None and result.table_plane[2] > 0.99, "expected a table normal pointing up"
     assert -result.table_plane[3] == pytest.approx(TABLE_Z, abs=0.002), "expected the table at 0.72 m"
@@ -79,7 +81,7 @@ def test_segments_of_boxes_on_a_table(boxes, crumbs, expected_segments):
             found = set(segment.indices.tolist())
             above = indices[cloud.flat_xyz()[indices, 2] > TABLE_Z + 0.005]  # the bottom 5 mm are dropped
             assert found <= set(indices.tolist()), f"expected segment {segment.id} to hold only its box's points"
-            assert found == set(above.tolist()), f"expected segment {segment.id} to hold all its box's points above 5 mm"
+            assert found == set(above.tolist()), f"expected segment {segment.id} to hold all its points above 5 mm"
 
 
 def test_segments_are_numbered_left_to_right():

@@ -62,7 +62,7 @@ def test_a_cloud_without_labels_fails_clearly():
 
 
 def test_a_rendered_frame_matches_its_labels():
-    cloud = synthetic_tabletop_cloud()
+    cloud = synthetic_tabletop_cloud(width_px=320, height_px=240)
     result = OracleSegmenter().segment(cloud)
     assert len(result.segments) == 3, "expected the three objects of the default scene"
     labels = cloud.labels.reshape(-1)
