@@ -138,3 +138,43 @@ async def _scenario(make_app, tmp_path):
     assert list(saved) == ["version", "name", "plugins", "steps"]
     records = list((tmp_path / "runs" / "mug-to-tray").glob("*-seed7/record.json"))
     assert len(records) == 1, "the run wrote its record"
+
+
+def test_place_relative_to_another_object(make_app, tmp_path, monkeypatch):
+    """P, then '#2' and an offset: the place step records object 2's landmark, and replaying on
+    another seed puts the box on the slab wherever the slab is then."""
+    monkeypatch.chdir(tmp_path)
+
+    async def scenario():
+        app = make_app()
+        async with app.run_test(size=(150, 48)) as pilot:
+            app.open_demonstration("on-slab", plugins=TEST_PLUGINS)
+            await wait_until(pilot, lambda: getattr(app.screen, "demo", None) is not None)
+            demo = app.screen.demo
+            for key in "ls1g":
+                await pilot.press(key)
+                await wait_idle(pilot)
+            await wait_until(pilot, lambda: screen_name(app) == "GraspSelectionScreen")
+            await pilot.press("enter")
+            await wait_until(pilot, lambda: screen_name(app) == "DemonstrateScreen")
+            await wait_idle(pilot)
+            await pilot.press("P")
+            await wait_until(pilot, lambda: screen_name(app) == "PlaceScreen")
+            app.screen.query_one("#target").value = "#3"
+            await pilot.pause()
+            assert "no object #3" in str(app.screen.query_one("#problem").render()), "checked as you type"
+            app.screen.query_one("#target").value = "#2"
+            app.screen.query_one("#offset").value = "0, 0.02, 0"
+            await pilot.press("enter")
+            await wait_until(pilot, lambda: screen_name(app) == "DemonstrateScreen")
+            await wait_idle(pilot)
+            assert demo.steps[-1].action == "place"
+            await pilot.press("ctrl+s")
+            await pilot.pause()
+
+    asyncio.run(scenario())
+    step = yaml.safe_load((tmp_path / "programs" / "on-slab.yaml").read_text())["steps"][-1]
+    assert step["relative_to"]["dimensions_m"][0] < 0.05, "the slab's landmark (3 cm high)"
+    assert step["offset_m"] == [0.0, 0.02, 0.0]
+    slab_top = doubles.BACKEND.opened[-1].objects[0].bottom_z_m
+    assert abs(slab_top - (doubles.TABLE_Z_M + 0.03)) < 0.005, "the box was put on top of the slab"

@@ -44,5 +44,9 @@ class CanvasView(Widget):
     def render(self):
         cols, rows = max(self.size.width, 1), max(self.size.height, 1)
         if self.canvas is None or (self.canvas.cols, self.canvas.rows) != (cols, rows):
-            self.canvas = self.draw(cols, rows)
+            try:
+                self.canvas = self.draw(cols, rows)
+            except Exception as exc:  # a picture that cannot be drawn must not take the app down
+                self.canvas = Canvas.blank(cols, rows, (20, 0, 0))
+                self.canvas.label(1, 1, f"cannot draw: {type(exc).__name__}: {exc}"[: max(cols - 2, 1)])
         return _CanvasRenderable(self.canvas)
