@@ -171,6 +171,10 @@ def evaluate(segmenters: dict[str, object], scenes: list[mosd.Scene], console=No
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
     with Progress(*columns, console=console, transient=False) as progress:
         task = progress.add_task("segmenting", total=len(scenes) * len(segmenters))
+        warm_up = read_pcd(scenes[0].path) if scenes else None
+        for name, segmenter in segmenters.items():  # untimed: one-off costs (model loading, imports)
+            progress.update(task, description=f"{name:>12} warm-up")
+            _segment(name, segmenter, warm_up)
         for scene in scenes:
             cloud = read_pcd(scene.path)
             if cloud.labels is None:
@@ -180,18 +184,23 @@ def evaluate(segmenters: dict[str, object], scenes: list[mosd.Scene], console=No
             for name, segmenter in segmenters.items():
                 progress.update(task, description=f"{name:>12} {scene.name:<10}")
                 start = time.perf_counter()
-                try:
-                    segmentation = segmenter.segment(cloud)
-                except PbdError:
-                    raise
-                except Exception as exc:
-                    raise PluginFailed("segmenter", name, f"on {scene.path}: {type(exc).__name__}: {exc}") from exc
+                segmentation = _segment(name, segmenter, cloud)
                 seconds = time.perf_counter() - start
                 pred = segment_ids(segmentation.segments, n_points)
                 scores = score_scene(cloud.labels, pred, valid)
                 results.append(SceneResult(name, scene.name, scene.category, scores, seconds))
                 progress.advance(task)
     return results
+
+
+def _segment(name: str, segmenter, cloud):
+    try:
+        return segmenter.segment(cloud)
+    except PbdError:
+        raise
+    except Exception as exc:
+        where = cloud.meta.get("source", "a scene")
+        raise PluginFailed("segmenter", name, f"on {where}: {type(exc).__name__}: {exc}") from exc
 
 
 def summarise(results: list[SceneResult]) -> list[GroupResult]:
@@ -226,6 +235,14 @@ def machine_description() -> str:
     return f"{model}, {os.cpu_count()} cores, no GPU used; {platform.system()} {platform.release()}; Python {platform.python_version()}"
 
 
+def load_average() -> str:
+    """The 1, 5 and 15 minute load averages (other work on the machine inflates the timings)."""
+    try:
+        return " / ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "unknown"
+
+
 def write_outputs(
     results: list[SceneResult], groups: list[GroupResult], out: Path, command: str, dataset: Path
 ) -> dict[str, Path]:
@@ -257,9 +274,10 @@ def markdown_report(results: list[SceneResult], groups: list[GroupResult], comma
         "",
         f"- command: `{command}`",
         f"- dataset: `{dataset}`, {len(scenes)} scenes: {', '.join(scenes)}",
-        f"- machine: {machine_description()}",
+        f"- machine: {machine_description()}; load average {load_average()}",
         f"- date: {when}",
-        "- scores pooled over the points (and objects) of all scenes in a group; s/frame is `segment()` alone",
+        "- scores pooled over the points (and objects) of all scenes in a group; s/frame is the wall time of "
+        "`segment()` alone, after one untimed warm-up call per segmenter",
         "",
         "## Overall",
         "",

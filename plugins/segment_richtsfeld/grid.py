@@ -51,7 +51,7 @@ class Grid:
     viewpoint_m: np.ndarray
     """(3,) the camera position in the cloud frame."""
     full_xyz_m: np.ndarray
-    """(H, W, 3) the full-resolution image the grid was made from (H = h*b, W = w*b, cropped)."""
+    """(H, W, 3) float32, the full-resolution image the grid was made from (H = h*b, W = w*b, cropped)."""
     full_rgb: np.ndarray
     """(H, W, 3) uint8."""
     point_of_pixel: np.ndarray
@@ -89,7 +89,7 @@ def organise(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, np.ndarray, flo
         h, w = cloud.shape
         index = np.arange(h * w, dtype=np.int64).reshape(h, w)
         focal = float(cloud.camera.fx_px) if cloud.camera is not None else KINECT["fx_px"]
-        return cloud.xyz_m.astype(np.float64), cloud.rgb, index, focal
+        return np.asarray(cloud.xyz_m, dtype=np.float32), cloud.rgb, index, focal
     xyz = cloud.xyz_m.astype(np.float64)
     finite = np.flatnonzero(np.isfinite(xyz).all(axis=1))
     if cloud.camera is not None:
@@ -112,7 +112,7 @@ def organise(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, np.ndarray, flo
     order = np.argsort(-depth[inside])  # far first, so the nearest point is written last and wins
     index = np.full(height * width, -1, dtype=np.int64)
     index[pix[order]] = finite[inside][order]
-    full_xyz = np.full((height * width, 3), np.nan)
+    full_xyz = np.full((height * width, 3), np.nan, dtype=np.float32)
     full_rgb = np.zeros((height * width, 3), dtype=np.uint8)
     has = index >= 0
     full_xyz[has] = xyz[index[has]]
@@ -128,17 +128,24 @@ def make_grid(cloud: PointCloud, block: int = 2, normal_radius: int = 2) -> Grid
     full_xyz, full_rgb, index = full_xyz[:height, :width], full_rgb[:height, :width], index[:height, :width]
     h, w = height // block, width // block
 
-    pts = full_xyz.reshape(h, block, w, block, 3).transpose(0, 2, 1, 3, 4).reshape(h, w, block * block, 3)
-    cols = full_rgb.reshape(h, block, w, block, 3).transpose(0, 2, 1, 3, 4).reshape(h, w, block * block, 3)
-    rng = np.linalg.norm(pts - vp, axis=-1)  # NaN where invalid
-    with np.errstate(invalid="ignore"), np.errstate(all="ignore"):
-        nearest = np.nanmin(np.where(np.isfinite(rng), rng, np.inf), axis=-1)
-    keep = np.isfinite(rng) & (rng <= nearest[..., None] + DEPTH_BAND_M)
-    count = keep.sum(axis=-1)
+    # per pixel: range from the viewpoint; per block: the nearest range, and the pixels within the band
+    rel = full_xyz - vp.astype(np.float32)
+    rng = np.sqrt(np.einsum("hwk,hwk->hw", rel, rel))
+    rng = np.where(np.isnan(rng), np.inf, rng)
+    offsets = [(dy, dx) for dy in range(block) for dx in range(block)]
+    nearest = np.min([rng[dy::block, dx::block] for dy, dx in offsets], axis=0)
+    count = np.zeros((h, w), dtype=np.int32)
+    xyz = np.zeros((h, w, 3))
+    rgb = np.zeros((h, w, 3))
+    for dy, dx in offsets:  # b*b strided views: much faster than reducing a 5-D view
+        keep = rng[dy::block, dx::block] <= nearest + DEPTH_BAND_M  # False for invalid pixels (inf)
+        count += keep
+        xyz += np.where(keep[..., None], full_xyz[dy::block, dx::block], 0.0)
+        rgb += np.where(keep[..., None], full_rgb[dy::block, dx::block], 0)
     valid = count > 0
     safe = np.maximum(count, 1)[..., None]
-    xyz = np.where(keep[..., None], np.nan_to_num(pts), 0.0).sum(axis=2) / safe
-    rgb = np.where(keep[..., None], cols.astype(np.float32), 0.0).sum(axis=2) / safe
+    xyz /= safe
+    rgb /= safe
     xyz[~valid] = np.nan
     range_m = np.where(valid, np.linalg.norm(xyz - vp, axis=-1), np.nan)
 
@@ -171,35 +178,34 @@ def jump_threshold_m(range_m: np.ndarray, cells: float, focal_px: float, slope: 
 
 
 def estimate_normals(grid: Grid, radius: int) -> np.ndarray:
-    """Unit normals from box-averaged, depth-aware central differences (NaN where undefined)."""
-    xyz, rng = grid.xyz_m, grid.range_m
+    """Unit normals from box-averaged, depth-aware central differences (NaN where undefined).
+
+    Only the direction of the averaged tangents matters for the cross product, so box sums stand in
+    for means; a cell needs at least three usable differences along each axis in its window.
+    """
+    xyz = np.nan_to_num(grid.xyz_m).astype(np.float32)
+    rng = np.nan_to_num(grid.range_m, nan=np.inf).astype(np.float32)
     h, w = grid.shape
+    size = 2 * radius + 1
+    limit = jump_threshold_m(np.where(np.isfinite(rng), rng, 0.0), 2, grid.focal_px).astype(np.float32)
     tangents = []
     for axis in (1, 0):  # along rows (u), then along columns (v)
-        plus = np.roll(xyz, -1, axis=axis)
-        minus = np.roll(xyz, 1, axis=axis)
-        diff = plus - minus
-        jump = np.abs(np.roll(rng, -1, axis=axis) - np.roll(rng, 1, axis=axis))
-        ok = np.isfinite(diff).all(axis=-1) & (jump < jump_threshold_m(rng, 2, grid.focal_px))
-        edge = np.zeros((h, w), dtype=bool)
-        if axis == 1:
-            edge[:, [0, -1]] = True
-        else:
-            edge[[0, -1], :] = True
-        ok &= ~edge
-        weight = ok.astype(np.float64)
-        diff = np.where(ok[..., None], diff, 0.0)
-        size = 2 * radius + 1
-        total = ndimage.uniform_filter(weight, size, mode="constant")
-        mean = np.stack([ndimage.uniform_filter(diff[..., k], size, mode="constant") for k in range(3)], axis=-1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mean = mean / total[..., None]
-        mean[total * size * size < 3] = np.nan
-        tangents.append(mean)
-    normal = np.cross(tangents[0], tangents[1])
+        lo = (slice(None), slice(0, -2)) if axis == 1 else (slice(0, -2), slice(None))
+        hi = (slice(None), slice(2, None)) if axis == 1 else (slice(2, None), slice(None))
+        mid = (slice(None), slice(1, -1)) if axis == 1 else (slice(1, -1), slice(None))
+        sums = np.zeros((h, w, 4), dtype=np.float32)
+        with np.errstate(invalid="ignore"):  # inf - inf where both ends are invalid
+            ok = np.isfinite(rng[hi]) & np.isfinite(rng[lo]) & (np.abs(rng[hi] - rng[lo]) < limit[mid])
+        sums[mid][..., :3] = np.where(ok[..., None], xyz[hi] - xyz[lo], 0.0)
+        sums[mid][..., 3] = ok
+        sums = ndimage.uniform_filter(sums, size=(size, size, 1), mode="constant")
+        tangent = sums[..., :3]
+        tangent[sums[..., 3] * (size * size) < 2.5] = np.nan
+        tangents.append(tangent)
+    normal = np.cross(tangents[0], tangents[1]).astype(np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):
         normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
-        towards = np.einsum("hwk,hwk->hw", normal, grid.viewpoint_m - xyz)
+        towards = np.einsum("hwk,hwk->hw", normal, grid.viewpoint_m - grid.xyz_m)
     normal[towards < 0] *= -1.0
     normal[~grid.valid] = np.nan
     return normal
@@ -239,7 +245,13 @@ def fill_labels(grid: Grid, labels: np.ndarray, iterations: int) -> np.ndarray:
     xyz = grid.xyz_m.reshape(-1, 3)
     limit_all = jump_threshold_m(np.nan_to_num(grid.range_m, nan=1.0), 1, grid.focal_px, 2.5).reshape(-1)
     for _ in range(iterations):
-        todo = np.flatnonzero(grid.valid.reshape(-1) & (flat < 0))
+        labelled = (flat >= 0).reshape(labels.shape)
+        near = np.zeros_like(labelled)  # unlabelled cells with a labelled 4-neighbour: the frontier
+        near[:, 1:] |= labelled[:, :-1]
+        near[:, :-1] |= labelled[:, 1:]
+        near[1:, :] |= labelled[:-1, :]
+        near[:-1, :] |= labelled[1:, :]
+        todo = np.flatnonzero((near & grid.valid & ~labelled).reshape(-1))
         if len(todo) == 0:
             break
         nb = _neighbours(todo, grid.shape, _SHIFTS_4)
@@ -269,25 +281,31 @@ def upsample_labels(grid: Grid, labels: np.ndarray, max_distance_m: float = 0.02
     h, w = grid.shape
     full = grid.full_xyz_m.reshape(h, b, w, b, 3).transpose(0, 2, 1, 3, 4).reshape(h * w, b * b, 3)
     flat = labels.reshape(-1)
-    cells = np.where((grid.valid.reshape(-1) & (flat >= 0))[:, None], grid.xyz_m.reshape(-1, 3), np.inf)
-    nb = _neighbours(np.arange(h * w), (h, w), _SHIFTS_9)
-    nb_lab = np.where(nb >= 0, flat[np.maximum(nb, 0)], -1)
-    uniform = (nb_lab == flat[:, None]).all(axis=1) | (nb_lab < 0).all(axis=1)
+    cells = np.where((grid.valid.reshape(-1) & (flat >= 0))[:, None], grid.xyz_m.reshape(-1, 3), np.inf).astype(np.float32)
+    uniform = np.ones((h, w), dtype=bool)
+    for dy, dx in _SHIFTS_9:
+        uniform &= shifted(labels, dy, dx, -1) == labels
+    uniform = uniform.reshape(-1)
+
+    def nearest_within(diff: np.ndarray) -> np.ndarray:
+        with np.errstate(invalid="ignore"):
+            d2 = np.einsum("...k,...k->...", diff, diff)
+        return np.where(np.isfinite(d2), d2, np.inf)
 
     out = np.full((h * w, b * b), -1, dtype=np.int64)
-    with np.errstate(invalid="ignore"):
-        # uniform blocks: their own label, for the pixels near their cell
-        u = np.flatnonzero(uniform & (flat >= 0))
-        d = np.linalg.norm(full[u] - cells[u][:, None, :], axis=-1)
-        out[u] = np.where(d < max_distance_m, flat[u][:, None], -1)
-        # mixed blocks: the nearest of the nine cells
-        m = np.flatnonzero(~uniform)
-        cand = np.where(nb[m] >= 0, np.maximum(nb[m], 0), 0)
-        cand_pts = np.where((nb[m] >= 0)[..., None], cells[cand], np.inf)
-        d = np.linalg.norm(full[m][:, :, None, :] - cand_pts[:, None, :, :], axis=-1)
-        d = np.where(np.isfinite(d), d, np.inf)
-        pick = d.argmin(axis=2)
-        best = np.take_along_axis(d, pick[..., None], axis=2)[..., 0]
-        lab = np.take_along_axis(nb_lab[m], pick, axis=1)
-        out[m] = np.where(best < max_distance_m, lab, -1)
+    limit = np.float32(max_distance_m**2)
+    # blocks whose neighbourhood is one label: their own label, for the pixels near their cell
+    u = np.flatnonzero(uniform & (flat >= 0))
+    d2 = nearest_within(full[u] - cells[u][:, None, :])
+    out[u] = np.where(d2 < limit, flat[u][:, None], -1)
+    # mixed blocks (and uniform ones at the image border): the nearest of the nine cells
+    m = np.flatnonzero(~uniform)
+    nb = _neighbours(m, (h, w), _SHIFTS_9)
+    nb_lab = np.where(nb >= 0, flat[np.maximum(nb, 0)], -1)
+    cand_pts = np.where((nb >= 0)[..., None], cells[np.maximum(nb, 0)], np.inf)
+    d2 = nearest_within(full[m][:, :, None, :] - cand_pts[:, None, :, :])
+    pick = d2.argmin(axis=2)
+    best = np.take_along_axis(d2, pick[..., None], axis=2)[..., 0]
+    lab = np.take_along_axis(nb_lab, pick, axis=1)
+    out[m] = np.where(best < limit, lab, -1)
     return out.reshape(h, w, b, b).transpose(0, 2, 1, 3).reshape(h * b, w * b)

@@ -125,23 +125,31 @@ def _cell_texture(grid: Grid) -> np.ndarray:
     """(h, w, 6) per cell: gradient energy in 4 orientations, edge pixels, pixels counted."""
     b = grid.block
     h, w = grid.shape
-    rgb = grid.full_rgb.astype(np.float32)
-    grey = rgb @ np.array([0.299, 0.587, 0.114], dtype=np.float32)
+    grey = grid.full_rgb.reshape(-1, 3).astype(np.float32) @ np.array([0.299, 0.587, 0.114], dtype=np.float32)
+    grey = grey.reshape(h * b, w * b)
     ok = np.isfinite(grid.full_xyz_m[..., 2])
     gx = np.zeros_like(grey)
     gy = np.zeros_like(grey)
     gx[:, 1:-1] = grey[:, 2:] - grey[:, :-2]
     gy[1:-1, :] = grey[2:, :] - grey[:-2, :]
-    okx = np.zeros_like(ok)
-    oky = np.zeros_like(ok)
-    okx[:, 1:-1] = ok[:, 2:] & ok[:, :-2]
-    oky[1:-1, :] = ok[2:, :] & ok[:-2, :]
-    both = okx & oky
-    gx, gy = np.where(both, gx, 0.0), np.where(both, gy, 0.0)
-    d1, d2 = (gx + gy) * 0.7071, (gx - gy) * 0.7071
-    edge = (gx * gx + gy * gy) > _EDGE_GRADIENT**2
-    stack = np.stack([np.abs(gx), np.abs(gy), np.abs(d1), np.abs(d2), edge, both], axis=-1).astype(np.float32)
-    return stack.reshape(h, b, w, b, 6).sum(axis=(1, 3))
+    both = np.zeros_like(ok)
+    both[1:-1, 1:-1] = ok[1:-1, 2:] & ok[1:-1, :-2] & ok[2:, 1:-1] & ok[:-2, 1:-1]
+    gx *= both
+    gy *= both
+    channels = (
+        np.abs(gx),
+        np.abs(gy),
+        np.abs(gx + gy) * np.float32(0.7071),
+        np.abs(gx - gy) * np.float32(0.7071),
+        (gx * gx + gy * gy) > _EDGE_GRADIENT**2,
+        both,
+    )
+    out = np.zeros((h, w, 6), dtype=np.float32)
+    for k, channel in enumerate(channels):
+        for dy in range(b):
+            for dx in range(b):
+                out[..., k] += channel[dy::b, dx::b]
+    return out
 
 
 def _bhattacharyya(h: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -318,7 +326,8 @@ def _assembly(grid: Grid, labels: np.ndarray, patches: Patches, app: Appearance,
         ii, jj, pi, pj = ii[~linked], jj[~linked], pi[~linked], pj[~linked]
     if len(ii) == 0:
         return empty
-    d = np.linalg.norm(pts[ii][:, :, None, :] - pts[jj][:, None, :, :], axis=-1)  # (k, S, S)
+    diff = pts[ii][:, :, None, :] - pts[jj][:, None, :, :]
+    d = np.sqrt(np.einsum("kabx,kabx->kab", diff, diff))  # (k, S, S)
     flat_min = d.reshape(len(ii), -1).argmin(axis=1)
     sa, sb = np.divmod(flat_min, _SAMPLES)
     dmin = d.reshape(len(ii), -1)[np.arange(len(ii)), flat_min]
