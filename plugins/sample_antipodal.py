@@ -12,8 +12,9 @@ Over the environment cloud pc_e (the scene in the object's box padded by 0.03 m)
    object's principal axes projected on the tangent plane, so flat faces of boxes get hands square
    to their edges (where the quadric's axis is arbitrary).
 4. For each hand axis, 8 hand orientations (approach = -normal turned about the axis by multiples of
-   45 degrees, agile_grasp's angles) and 10 finger placements across the closing direction, all in
-   one padded array per sample. Within the hand height (0.058 m) about the sample, a hand is kept
+   45 degrees, agile_grasp's angles), plus one straight down the table normal when the axis is not
+   steep and no angle already gives it, and 10 finger placements across the closing direction, all
+   in one padded array per sample. Within the hand height (0.058 m) about the sample, a hand is kept
    when: the fingers (0.013 m wide, 0.1 m apart inside, 0.126 m outside) and a palm block of
    ``palm_depth_m`` behind them are free of points with the fingertips ``init_bite`` (0.005 m) past
    the first surface between the fingers; that surface is within a finger length of the sample;
@@ -293,7 +294,7 @@ class AntipodalSampler:
         half_w = (g.hand_outer_diameter_m - 2 * fw) / 2
         half_h = g.hand_height_m / 2
         offsets = self._offsets(g)
-        approach, closing, hand_axis = self._hand_frames(normal, axes)
+        approach, closing, hand_axis = self._hand_frames(normal, axes, up)
         keep = approach @ up <= self.max_approach_up
         if view is not None:
             ray = (p - view) / np.linalg.norm(p - view)
@@ -370,13 +371,22 @@ class AntipodalSampler:
             )
         return hands
 
-    def _hand_frames(self, normal: np.ndarray, axes: list[np.ndarray]):
+    def _hand_frames(self, normal: np.ndarray, axes: list[np.ndarray], up: np.ndarray):
         """Approach, closing and axis directions (H, 3) of every orientation about every hand axis:
-        approach = -normal turned about the axis by each angle, closing = axis x approach."""
+        approach = -normal turned about the axis by each angle, closing = axis x approach. When the
+        axis lies within 60 degrees of the table plane, one more hand approaches straight down (the
+        table normal projected perpendicular to the axis) unless an angle already gives it within
+        10 degrees: on curved or tilted patches the 45-degree steps rarely do, and top-down grasps are
+        the easiest for the arm and cluster well."""
         approach, closing, hand_axis = [], [], []
         for axis in axes:
             base, side = -normal, np.cross(axis, -normal)
             a = np.cos(self.angles_rad)[:, None] * base + np.sin(self.angles_rad)[:, None] * side
+            down = -up - (-up @ axis) * axis
+            if np.linalg.norm(down) > 0.5:
+                down = down / np.linalg.norm(down)
+                if np.max(a @ down) < np.cos(np.radians(10)):
+                    a = np.vstack([a, down])
             approach.append(a)
             closing.append(np.cross(axis, a))
             hand_axis.append(np.broadcast_to(axis, a.shape))
