@@ -5,7 +5,7 @@
    another frame (a camera frame, as the mOSD files) the dominant plane is taken and its normal
    oriented towards the sensor at the origin. The plane is refitted by least squares on all inliers.
 2. The table's extent: the largest connected patch of inliers (a 0.05 m neighbourhood graph on a
-   subsample), and its convex hull on the plane.
+   subsample), and its convex hull on the plane, grown by 0.01 m.
 3. Crop: keep points more than 0.005 m and less than ``max_height_m`` above the plane whose
    projection falls inside the table's hull, so the floor, walls and the table itself drop out.
 4. Euclidean clustering with tolerance 0.02 m, done on a 0.005 m voxel grid: one representative point
@@ -15,6 +15,8 @@
    points bridged a gap of 0.02-0.03 m.
 5. Keep clusters of 200 to 50000 points, numbered from 1 from left to right as the camera sees them
    (decreasing base y; increasing x in a camera frame).
+
+The table plane comes back with its normal pointing up; ``table_indices`` are all its inliers.
 """
 
 from __future__ import annotations
