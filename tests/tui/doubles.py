@@ -104,6 +104,7 @@ class FakeRobot:
     calls: list[str] = field(default_factory=list)
     safe_calls: int = 0
     thread_names: set[str] = field(default_factory=set)
+    scene: str | None = None
     gate: threading.Event | None = None
     """When set, ``execute_grasp`` waits for it (and sets ``grasping`` first)."""
     grasping: threading.Event = field(default_factory=threading.Event)
@@ -166,9 +167,12 @@ class FakeBackend:
         self.gate: threading.Event | None = None
         self.opened: list[FakeRobot] = []
 
+    def scene_names(self) -> list[str]:
+        return ["fake-table", "fake-other"]
+
     @contextlib.contextmanager
     def open(self, scene, seed, gui: bool = False):
-        robot = FakeRobot(default_objects(seed), step_delay_s=self.step_delay_s, gate=self.gate)
+        robot = FakeRobot(default_objects(seed), step_delay_s=self.step_delay_s, gate=self.gate, scene=scene)
         self.opened.append(robot)
         yield robot
 

@@ -178,3 +178,28 @@ def test_place_relative_to_another_object(make_app, tmp_path, monkeypatch):
     assert step["offset_m"] == [0.0, 0.02, 0.0]
     slab_top = doubles.BACKEND.opened[-1].objects[0].bottom_z_m
     assert abs(slab_top - (doubles.TABLE_Z_M + 0.03)) < 0.005, "the box was put on top of the slab"
+
+
+def test_scene_is_chosen_before_recording(make_app, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+
+    async def scenario():
+        app = make_app()
+        async with app.run_test(size=(150, 48)) as pilot:
+            app.open_demonstration("scened", plugins=TEST_PLUGINS)
+            await wait_until(pilot, lambda: getattr(app.screen, "demo", None) is not None)
+            screen = app.screen
+            screen.query_one("#scene-select").value = "fake-other"
+            await wait_until(pilot, lambda: screen.demo is not None and doubles.BACKEND.opened[-1].scene == "fake-other",
+                             what="the robot restarted on the other scene")
+            await pilot.press("l")
+            await wait_idle(pilot)
+            screen.query_one("#scene-select").value = "fake-table"
+            await pilot.pause()
+            assert screen.scene == "fake-other", "no scene change once something is recorded"
+            await pilot.press("ctrl+s")
+            await pilot.pause()
+
+    asyncio.run(scenario())
+    saved = yaml.safe_load((tmp_path / "programs" / "scened.yaml").read_text())
+    assert saved["scene"] == "fake-other"

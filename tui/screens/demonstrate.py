@@ -7,7 +7,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
-from textual.widgets import Footer, Header, Static
+from textual.widgets import Footer, Header, Label, Select, Static
 
 from pbd.errors import UnreachableError
 from pbd.program import PluginChoice
@@ -19,7 +19,7 @@ from tui.screens.place import PlaceChoice, PlaceScreen
 from tui.screens.robot_work import RobotWork
 from tui.services import library
 from tui.services.demonstration import Demonstration
-from tui.services.robot_thread import RobotSession
+from tui.services.robot_thread import RobotSession, scene_names
 from tui.widgets.object_list import ObjectList
 from tui.widgets.plugin_bar import PluginBar, PluginChosen
 from tui.widgets.scene_view import SceneView
@@ -35,6 +35,8 @@ class DemonstrateScreen(RobotWork, Screen):
     DemonstrateScreen #side { width: 58; }
     DemonstrateScreen #status { height: 1; padding: 0 1; background: $boost; }
     DemonstrateScreen #next { height: auto; padding: 0 1; color: $text-muted; }
+    DemonstrateScreen #scenerow { height: 1; padding: 0 1; }
+    DemonstrateScreen #scenerow Label { width: 11; color: $text-muted; }
     """
     BINDINGS = [
         Binding("l", "look", "Look"),
@@ -80,6 +82,14 @@ class DemonstrateScreen(RobotWork, Screen):
             scene.border_title = "camera"
             yield scene
             with Vertical(id="side"):
+                scenes = scene_names(self.app.backend, self._backend())
+                if scenes:
+                    if self.scene and self.scene not in scenes:
+                        scenes.append(self.scene)
+                    with Horizontal(id="scenerow"):
+                        yield Label("scene")
+                        yield Select([(n, n) for n in scenes], value=self.scene or Select.NULL,
+                                     prompt="(backend default)", compact=True, id="scene-select")
                 yield PluginBar(installed, self.plugins, id="plugins")
                 objects = ObjectList(id="objects")
                 objects.border_title = "objects (1-9 or ↑↓ to pick)"
@@ -92,26 +102,50 @@ class DemonstrateScreen(RobotWork, Screen):
         yield Footer()
 
     # -- session ----------------------------------------------------------------------------------
+    def _backend(self):
+        try:
+            return self.app.registry.get("backend", self.app.backend)
+        except Exception as exc:
+            self.app.report(exc, "start the robot")
+            return None
+
     def on_mount(self) -> None:
         self.sub_title = self.program_name
         self._hint()
-        app = self.app
-        try:
-            backend = app.registry.get("backend", app.backend)
-        except Exception as exc:
-            app.report(exc, "start the robot")
+        self._start()
+
+    def _start(self) -> None:
+        app, backend = self.app, self._backend()
+        if backend is None:
             return
-        self.session = RobotSession(backend, self.scene, app.seed)
+        old, self.session = self.session, RobotSession(backend, self.scene, app.seed)
+        session = self.session
 
         def start():
-            robot = self.session.open()
+            if old is not None:
+                old.close()
+            robot = session.open()
             return Demonstration(robot, app.registry, self.plugins, self.program_name, seed=app.seed)
 
+        self.demo = None
         self.in_robot("start the robot", start, self._started)
 
     def _started(self, demo: Demonstration) -> None:
         self.demo = demo
-        self.notify(f"The robot is ready ({self.app.backend}). Press l to look at the table.")
+        self.scene_view.show(None)
+        self.objects.show(None)
+        where = f"scene {self.scene}" if self.scene else "the backend's default scene"
+        self.notify(f"The robot is ready ({self.app.backend}, {where}). Press l to look at the table.")
+
+    def on_select_changed(self, event: Select.Changed) -> None:
+        if event.select.id != "scene-select" or event.value is Select.NULL or event.value == self.scene:
+            return
+        if self.demo is not None and self.demo.steps:
+            self.notify("The scene can only change before anything is recorded.", severity="warning")
+            event.select.value = self.scene or Select.NULL
+            return
+        self.scene = event.value
+        self._start()
 
     def on_unmount(self) -> None:
         session = self.session

@@ -65,3 +65,22 @@ class RobotSession:
         stack, self._stack, self.robot = self._stack, None, None
         if stack is not None:
             stack.close()
+
+
+def scene_names(backend_name: str, backend) -> list[str]:
+    """Scenes a backend offers: its ``scene_names()`` if it has one, the simulator's bundled scenes for
+    ``sim``, else none (a real robot has only the scene in front of it)."""
+    names = getattr(backend, "scene_names", None)
+    if callable(names):
+        try:
+            return list(names())
+        except Exception:
+            return []
+    if backend_name == "sim":
+        try:
+            from sim.scene import scene_names as sim_scenes
+
+            return list(sim_scenes())
+        except Exception:
+            return []
+    return []
