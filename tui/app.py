@@ -105,10 +105,12 @@ class PbdApp(App):
     # -- errors -----------------------------------------------------------------------------------
     def report(self, exc: BaseException, what: str = "") -> None:
         """Show an error as a notification: what failed and why; never raise."""
-        if isinstance(exc, PbdError):
-            text = str(exc)
-        else:
-            text = f"{type(exc).__name__}: {exc}"
+        from tui.services.hints import hint_for
+
+        text = str(exc) if isinstance(exc, PbdError) else f"{type(exc).__name__}: {exc}"
+        hint = hint_for(exc)
+        if hint:
+            text += f"\n→ {hint}"
         title = f"Could not {what}" if what else "Error"
         self.notify(text, title=title, severity="error", timeout=10)
 

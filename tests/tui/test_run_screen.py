@@ -94,3 +94,29 @@ def test_plugin_failure_is_a_notification(make_app, registry, tmp_path, monkeypa
             assert [s.action for s in app.screen.demo.steps] == ["look", "segment"], "nothing recorded for the failure"
 
     asyncio.run(scenario())
+
+
+def test_no_matching_object_is_explained(make_app, tmp_path, monkeypatch):
+    """A landmark that matches nothing fails the run before anything moves, with what happened and what
+    to do, and the step marked failed."""
+    from tests.tui.programs import PICK_AND_PLACE
+
+    monkeypatch.chdir(tmp_path)
+    path = write(tmp_path / "programs", PICK_AND_PLACE.replace("[35.6, 54.4, 38.6]", "[90.0, -80.0, 80.0]")
+                 .replace("[0.118, 0.067, 0.065]", "[0.4, 0.3, 0.3]"))
+
+    async def scenario():
+        app = make_app(runs_dir=None)
+        async with app.run_test(size=(150, 45)) as pilot:
+            app.open_run(path)
+            await wait_until(pilot, lambda: screen_name(app) == "RunScreen")
+            run = app.screen
+            await pilot.press("r")
+            await wait_until(pilot, lambda: run.outcome is not None)
+            assert not run.outcome.success
+            assert run.status["segment"][0] == "failed", "the precondition check after segment fails"
+            messages = [n.message for n in app._notifications]
+            assert any("no object matches the landmark" in m and "→" in m for m in messages), messages
+            assert "grasp" not in doubles.BACKEND.opened[-1].calls, "nothing moved"
+
+    asyncio.run(scenario())

@@ -150,6 +150,8 @@ class RunScreen(RobotWork, Screen):
         elif isinstance(event, StepFailed):
             stopped = isinstance(event.error, RunStopped)
             self.status[event.step_id] = ("stopped" if stopped else "failed", str(event.error))
+            if not stopped:
+                self.app.report(event.error, f"run step {event.step_id}")
         elif isinstance(event, RunFinished):
             self.outcome = event
             outcome = self.query_one("#outcome", Static)
@@ -161,8 +163,6 @@ class RunScreen(RobotWork, Screen):
                 outcome.update(f"✗ failed: {event.reason}")
             outcome.set_class(event.success, "-ok")
             outcome.set_class(not event.success, "-bad")
-            if not event.success and "stopped" not in event.reason:
-                self.notify(event.reason, title="The run failed", severity="error", timeout=10)
         elif isinstance(event, RunStarted):
             pass
         self._show_steps()
