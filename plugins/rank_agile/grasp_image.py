@@ -1,0 +1,97 @@
+"""Grasp images: the points in a grasp's closing region, seen along the hand axis, as a small binary image.
+
+For a grasp (the gripper_link pose: x the approach, y the closing direction, z the hand axis, origin
+between the finger pads) a point p of the environment cloud has hand coordinates
+``(x, y, z) = R^T (p - origin)``. The closing region is the box
+
+- ``|y| <= across_m / 2``: the 0.10 m across which the fingers close (the Fetch opens 0.10 m);
+- ``depth_near_m >= x >= depth_near_m - depth_m``: 0.08 m deep, from 0.04 m past the origin (beyond
+  the fingertips, which reach about 0.035 m past it) back to 0.04 m behind it (up to the palm);
+- ``|z| <= height_m / 2``: the hand height (0.058 m, :class:`pbd.grasp.GripperGeometry`).
+
+The points in it are projected along z onto an image of ``rows x cols`` pixels: row 0 is the far
+(fingertip) edge, rows run towards the palm; column 0 is the -y edge. A pixel is 1 when at least one
+point falls in it. All candidates are done in one pass: a k-d tree finds each grasp's nearby points,
+then one vectorised transform bins them all.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from pbd.grasp import FETCH_GRIPPER
+
+
+@dataclass(frozen=True)
+class ImageSpec:
+    """The closing region and the image it becomes (part of a model's feature header)."""
+
+    across_m: float = 0.10
+    """Width of the region along the closing direction (y), centred on the grasp point."""
+    depth_m: float = 0.08
+    """Depth of the region along the approach (x)."""
+    depth_near_m: float = 0.04
+    """How far past the grasp point (towards the object, +x) the region starts."""
+    height_m: float = FETCH_GRIPPER.hand_height_m
+    """Thickness of the region along the hand axis (z), centred on the grasp point."""
+    rows: int = 32
+    """Pixels along the depth (0.0025 m each by default)."""
+    cols: int = 40
+    """Pixels across (0.0025 m each by default)."""
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @property
+    def reach_m(self) -> float:
+        """Radius of a ball about the grasp point that holds the whole region."""
+        far_x = max(abs(self.depth_near_m), abs(self.depth_near_m - self.depth_m))
+        return float(np.sqrt(far_x**2 + (self.across_m / 2) ** 2 + (self.height_m / 2) ** 2))
+
+
+DEFAULT_IMAGE = ImageSpec()
+
+
+def grasp_images(points_m: np.ndarray, positions_m: np.ndarray, rotations: np.ndarray,
+                 spec: ImageSpec = DEFAULT_IMAGE) -> np.ndarray:
+    """(n, rows, cols) bool images of ``n`` grasps over the cloud ``points_m`` (M, 3).
+
+    ``positions_m`` (n, 3) are the grasp points, ``rotations`` (n, 3, 3) the hand frames (columns:
+    approach, closing, hand axis). Non-finite points are ignored.
+    """
+    positions_m = np.asarray(positions_m, dtype=np.float64).reshape(-1, 3)
+    rotations = np.asarray(rotations, dtype=np.float64).reshape(-1, 3, 3)
+    n = len(positions_m)
+    images = np.zeros((n, spec.rows, spec.cols), dtype=bool)
+    points = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+    points = points[np.isfinite(points).all(axis=1)]
+    if n == 0 or len(points) == 0:
+        return images
+    from scipy.spatial import cKDTree
+
+    near = cKDTree(points).query_ball_point(positions_m, spec.reach_m, return_sorted=False)
+    counts = np.fromiter((len(ix) for ix in near), dtype=np.int64, count=n)
+    if counts.sum() == 0:
+        return images
+    point_ix = np.concatenate([np.asarray(ix, dtype=np.int64) for ix in near])
+    grasp_ix = np.repeat(np.arange(n), counts)
+    offset = points[point_ix] - positions_m[grasp_ix]
+    local = np.einsum("ki,kij->kj", offset, rotations[grasp_ix])  # R^T (p - origin), row by row
+    x, y, z = local[:, 0], local[:, 1], local[:, 2]
+    row = np.floor((spec.depth_near_m - x) / spec.depth_m * spec.rows).astype(np.int64)
+    col = np.floor((y + spec.across_m / 2) / spec.across_m * spec.cols).astype(np.int64)
+    inside = (row >= 0) & (row < spec.rows) & (col >= 0) & (col < spec.cols) & (np.abs(z) <= spec.height_m / 2)
+    flat = images.reshape(-1)
+    flat[(grasp_ix[inside] * spec.rows + row[inside]) * spec.cols + col[inside]] = True
+    return images
+
+
+def grasp_arrays(candidates) -> tuple[np.ndarray, np.ndarray]:
+    """(positions (n, 3), rotations (n, 3, 3)) of a list of :class:`pbd.grasp.Grasp`."""
+    if not candidates:
+        return np.zeros((0, 3)), np.zeros((0, 3, 3))
+    positions = np.stack([np.asarray(g.position_m, dtype=np.float64) for g in candidates])
+    rotations = np.stack([np.asarray(g.rotation, dtype=np.float64) for g in candidates])
+    return positions, rotations

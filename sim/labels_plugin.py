@@ -1,0 +1,96 @@
+"""``pbd ranker label``: the command-line face of :mod:`sim.grasp_labels`, added through ``pbd_add_commands``.
+
+The command goes under ``pbd ranker`` beside ``train`` and ``stats`` (which the ``pairwise`` plugin
+adds); this hook runs last so that parser exists, and makes it when ``pairwise`` is not installed.
+The simulator is imported when the command runs, not when the CLI builds its parser.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pbd.plugins import hookimpl
+
+
+def _ranker_subcommands(commands: argparse._SubParsersAction) -> argparse._SubParsersAction:
+    """The subcommands of ``pbd ranker``, making ``pbd ranker`` when no other plugin has."""
+    ranker = commands.choices.get("ranker")
+    if ranker is None:
+        ranker = commands.add_parser("ranker", help="train and inspect learning grasp rankers")
+        ranker.add_subparsers(dest="ranker_command", metavar="SUBCOMMAND")
+        ranker.set_defaults(func=lambda args: (ranker.print_help(), 2)[1])
+    for action in ranker._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return action
+    return ranker.add_subparsers(dest="ranker_command", metavar="SUBCOMMAND")
+
+
+@hookimpl(trylast=True)
+def pbd_add_commands(commands, bench):
+    sub = _ranker_subcommands(commands)
+    p = sub.add_parser(
+        "label", help="label grasp outcomes in simulation (training data of the agile ranker)",
+        description="Sample antipodal candidates on catalog objects, try each in the simulator from the same "
+                    "start state, and record success; appended look by look, a rerun resumes.")
+    p.add_argument("--objects", nargs="+", default=[], metavar="NAME",
+                   help="benchmark objects, or one object set (its trained members); default: the trained "
+                        "objects of the paper set")
+    p.add_argument("--poses", type=int, default=4, help="labelling poses per object (default: 4)")
+    p.add_argument("--per-look", type=int, default=16, dest="per_look",
+                   help="reachable candidates executed per look (default: 16)")
+    p.add_argument("--out", type=Path, default=None, metavar="FILE",
+                   help="label file (default: WORKSPACE/grasp_labels.sqlite)")
+    p.add_argument("--workspace", type=Path, default=None, metavar="DIR",
+                   help="workspace folder (default: $PBD_WORKSPACE or ./workspace)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes, each with its own world (default: 1)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--image", default="640x480", metavar="WxH", help="head camera image size (default: 640x480)")
+    p.set_defaults(func=main)
+
+
+def config_from_args(args: argparse.Namespace):
+    from sim.grasp_labels import LabelConfig, LabelError
+
+    try:
+        width, height = (int(v) for v in args.image.lower().split("x"))
+    except ValueError:
+        raise LabelError(f"--image must be WIDTHxHEIGHT, e.g. 320x240, got {args.image!r}") from None
+    return LabelConfig(objects=tuple(args.objects), poses=args.poses, per_look=args.per_look, out=args.out,
+                       workspace=args.workspace, jobs=args.jobs, seed=args.seed, image_px=(width, height))
+
+
+def main(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from rich.table import Table
+
+    from sim import grasp_labels
+
+    console = Console(highlight=False)
+    config = config_from_args(args)
+    tasks: dict[str, int] = {}
+    with Progress(TextColumn("{task.description:<8}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TextColumn("eta"), TimeRemainingColumn(), console=console) as bar:
+
+        def progress(phase: str, done: int, total: int) -> None:
+            if phase not in tasks:
+                tasks[phase] = bar.add_task(phase, total=max(total, 1))
+            bar.update(tasks[phase], completed=done, total=max(total, 1))
+
+        summary = grasp_labels.run(config, progress=progress, log=lambda message: bar.console.print(message))
+    table = Table(title=f"grasp labels in {summary.path}")
+    for column in ("object", "looks", "candidates", "tried", "succeeded", "success rate"):
+        table.add_column(column, justify="left" if column == "object" else "right")
+    totals = {"looks": 0, "candidates": 0, "tried": 0, "succeeded": 0}
+    for name, counts in summary.by_object.items():
+        for key in totals:
+            totals[key] += counts[key]
+        rate = f"{counts['succeeded'] / counts['tried']:.2f}" if counts["tried"] else "-"
+        table.add_row(name, *(str(counts[k]) for k in totals), rate)
+    rate = f"{totals['succeeded'] / totals['tried']:.2f}" if totals["tried"] else "-"
+    table.add_row("all", *(str(totals[k]) for k in totals), rate)
+    console.print(table)
+    console.print(f"{summary.looks_run} looks labelled in {summary.wall_s:.0f} s, {summary.looks_skipped} already there"
+                  + (f"; nothing segmented for {len(summary.empty)}" if summary.empty else ""))
+    return 0
