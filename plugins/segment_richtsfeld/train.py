@@ -99,18 +99,19 @@ def collect(scenes: list[mosd.Scene], grid_params: GridParams, patch_params: Pat
 
 
 def choose_hyperparameters(x: np.ndarray, y: np.ndarray, groups: np.ndarray, seed: int = 0) -> tuple[dict, dict]:
-    """(best C and gamma, their cross-validated scores) by ROC AUC over folds grouped by scene."""
-    from sklearn.model_selection import GridSearchCV, GroupKFold
+    """(best C and gamma, their cross-validated scores) by ROC AUC over folds grouped by scene
+    (stratified, so every fold holds both classes); defaults when there is too little data to fold."""
+    from sklearn.model_selection import GridSearchCV, StratifiedGroupKFold
 
-    folds = min(CV_FOLDS, len(np.unique(groups)))
-    if folds < 2 or y.min() == y.max():
+    folds = min(CV_FOLDS, len(np.unique(groups)), int(y.sum()), int(len(y) - y.sum()))
+    if folds < 2:
         return {"c": 10.0, "gamma": 0.2}, {}
     search = GridSearchCV(
         make_svm(probability=False, seed=seed),
         {"svc__C": list(C_GRID), "svc__gamma": list(GAMMA_GRID)},
         scoring={"roc_auc": "roc_auc", "accuracy": "accuracy"},
         refit="roc_auc",
-        cv=GroupKFold(folds),
+        cv=StratifiedGroupKFold(folds, shuffle=True, random_state=seed),
         n_jobs=1,
     )
     search.fit(x, y, groups=groups)

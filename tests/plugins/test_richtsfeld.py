@@ -223,3 +223,47 @@ def test_plugin_registers_the_segmenter_and_the_train_command():
     assert seg.name == "richtsfeld" and seg.version
     args = _train_args("--out", "m.joblib")
     assert args.func.__name__ == "run_train"
+
+
+# Simulator scenes with touching objects, scored against the simulator's ground-truth mask (what the
+# oracle segmenter returns). (kind, position (x, y) or (x, y, z), yaw, rgb, size or None) per object.
+TOP = 0.73
+SIM_LAYOUTS = {
+    "box and can touching": [("carton", (0.70, -0.03), 0.3, (0.8, 0.6, 0.2), None), ("can", (0.70, 0.055), 0.0, (0.2, 0.7, 0.3), None)],
+    "block on a carton": [("carton", (0.70, 0.0), 0.2, (0.8, 0.2, 0.2), (0.12, 0.12, 0.06)), ("block", (0.70, 0.0, TOP + 0.06), 0.5, (0.2, 0.3, 0.8), None)],
+    "can behind a box": [("box", (0.62, 0.0), 0.0, (0.8, 0.2, 0.2), (0.05, 0.12, 0.10)), ("can", (0.70, 0.0), 0.0, (0.2, 0.7, 0.3), (0.033, 0.16))],
+    "cartons touching, turned": [("carton", (0.70, -0.05), 0.0, (0.8, 0.2, 0.2), None), ("carton", (0.71, 0.05), 0.5, (0.2, 0.3, 0.8), None)],
+}
+
+
+def sim_scores(layouts=SIM_LAYOUTS) -> dict[str, dict[str, float]]:
+    """Overlap F of euclidean and richtsfeld on each layout, rendered with the noisy head camera."""
+    from plugins.segment_euclidean import EuclideanSegmenter
+    from sim.camera import DepthNoise, HeadCamera
+    from sim.world import SimWorld
+
+    segmenters = (EuclideanSegmenter(), RichtsfeldSegmenter())
+    scores: dict[str, dict[str, float]] = {}
+    with SimWorld() as world:
+        world.add_table()
+        camera = HeadCamera(world, noise=DepthNoise(seed=0))
+        for name, objects in layouts.items():
+            world.remove_objects()
+            for i, (kind, position, yaw, rgb, size) in enumerate(objects):
+                world.add_object(f"object-{i}", kind, position, yaw, rgba=rgb, size_m=size)
+            world.settle(0.5)
+            cloud = camera.look(np.array([0.70, 0.0, TOP]))
+            valid = cloud.valid_mask()
+            scores[name] = {
+                s.name: score_scene(cloud.labels, segment_ids(s.segment(cloud).segments, valid.size), valid).f for s in segmenters
+            }
+    return scores
+
+
+@pytest.mark.sim
+def test_simulated_touching_objects_are_separated_better_than_by_euclidean():
+    pytest.importorskip("pybullet")
+    for name, f in sim_scores().items():
+        print(f"{name}: euclidean F {f['euclidean']:.3f}, richtsfeld F {f['richtsfeld']:.3f}")
+        assert f["richtsfeld"] > 0.9, f"{name}: expected richtsfeld F > 0.9, got {f['richtsfeld']:.3f}"
+        assert f["richtsfeld"] > f["euclidean"], f"{name}: richtsfeld should beat euclidean"
