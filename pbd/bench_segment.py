@@ -60,6 +60,9 @@ class SceneResult:
     scores: SegScores
     seconds: float
     """Wall time of ``segment(cloud)`` alone."""
+    cpu_seconds: float = float("nan")
+    """CPU time of this process during the call (all its threads): less sensitive to other work on
+    the machine than the wall time."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +74,7 @@ class GroupResult:
     scores: SegScores
     median_s: float
     max_s: float
+    median_cpu_s: float = float("nan")
 
 
 def add_parser(bench_subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -92,9 +96,10 @@ def add_parser(bench_subparsers: argparse._SubParsersAction) -> argparse.Argumen
     )
     parser.add_argument(
         "--segmenter",
-        action="append",
+        action="extend",
+        nargs="+",
         metavar="NAME",
-        help="segmenter to score (repeatable); default: euclidean, richtsfeld and oracle when installed",
+        help="segmenter(s) to score (repeatable); default: euclidean, richtsfeld and oracle when installed",
     )
     parser.add_argument(
         "--scenes",
@@ -183,12 +188,12 @@ def evaluate(segmenters: dict[str, object], scenes: list[mosd.Scene], console=No
             n_points = valid.size
             for name, segmenter in segmenters.items():
                 progress.update(task, description=f"{name:>12} {scene.name:<10}")
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 segmentation = _segment(name, segmenter, cloud)
-                seconds = time.perf_counter() - start
+                seconds, cpu = time.perf_counter() - start, time.process_time() - start_cpu
                 pred = segment_ids(segmentation.segments, n_points)
                 scores = score_scene(cloud.labels, pred, valid)
-                results.append(SceneResult(name, scene.name, scene.category, scores, seconds))
+                results.append(SceneResult(name, scene.name, scene.category, scores, seconds, cpu))
                 progress.advance(task)
     return results
 
@@ -216,9 +221,9 @@ def summarise(results: list[SceneResult]) -> list[GroupResult]:
             if not members:
                 continue
             seconds = np.array([r.seconds for r in members])
-            groups.append(
-                GroupResult(name, group, pool([r.scores for r in members]), float(np.median(seconds)), float(seconds.max()))
-            )
+            cpu = float(np.median([r.cpu_seconds for r in members]))
+            scores = pool([r.scores for r in members])
+            groups.append(GroupResult(name, group, scores, float(np.median(seconds)), float(seconds.max()), cpu))
     return groups
 
 
@@ -232,7 +237,8 @@ def machine_description() -> str:
                 break
     except OSError:
         pass
-    return f"{model}, {os.cpu_count()} cores, no GPU used; {platform.system()} {platform.release()}; Python {platform.python_version()}"
+    system = f"{platform.system()} {platform.release()}; Python {platform.python_version()}"
+    return f"{model}, {os.cpu_count()} cores, no GPU used; {system}"
 
 
 def load_average() -> str:
@@ -281,12 +287,13 @@ def markdown_report(results: list[SceneResult], groups: list[GroupResult], comma
         "",
         "## Overall",
         "",
-        "| segmenter | Overlap P | R | F | F >= 0.75 | F_os | F_us | median s/frame | max s/frame |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| segmenter | Overlap P | R | F | F >= 0.75 | F_os | F_us "
+        "| median s/frame | max s/frame | median CPU s/frame |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for g in (g for g in groups if g.group == "overall"):
         row = g.scores.as_row()
-        cells = [_fmt(row[c]) for c in SCORE_COLUMNS] + [f"{g.median_s:.3f}", f"{g.max_s:.3f}"]
+        cells = [_fmt(row[c]) for c in SCORE_COLUMNS] + [f"{g.median_s:.3f}", f"{g.max_s:.3f}", f"{g.median_cpu_s:.3f}"]
         lines.append(f"| {g.segmenter} | " + " | ".join(cells) + " |")
     categories = list(dict.fromkeys(g.group for g in groups if g.group != "overall"))
     if categories:
@@ -314,26 +321,26 @@ def markdown_report(results: list[SceneResult], groups: list[GroupResult], comma
 def _write_summary_csv(groups: list[GroupResult], path: Path) -> None:
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["segmenter", "group", "scenes", "objects", *SCORE_COLUMNS, "median_s", "max_s"])
+        writer.writerow(["segmenter", "group", "scenes", "objects", *SCORE_COLUMNS, "median_s", "max_s", "median_cpu_s"])
         for g in groups:
             row = g.scores.as_row()
             writer.writerow(
                 [g.segmenter, g.group, g.scores.scenes, g.scores.objects]
                 + [f"{row[c]:.4f}" for c in SCORE_COLUMNS]
-                + [f"{g.median_s:.4f}", f"{g.max_s:.4f}"]
+                + [f"{g.median_s:.4f}", f"{g.max_s:.4f}", f"{g.median_cpu_s:.4f}"]
             )
 
 
 def _write_scenes_csv(results: list[SceneResult], path: Path) -> None:
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["segmenter", "scene", "category", "objects", "segments", *SCORE_COLUMNS, "seconds"])
+        writer.writerow(["segmenter", "scene", "category", "objects", "segments", *SCORE_COLUMNS, "seconds", "cpu_seconds"])
         for r in results:
             row = r.scores.as_row()
             writer.writerow(
                 [r.segmenter, r.scene, r.category, r.scores.objects, r.scores.segments]
                 + [f"{row[c]:.4f}" for c in SCORE_COLUMNS]
-                + [f"{r.seconds:.4f}"]
+                + [f"{r.seconds:.4f}", f"{r.cpu_seconds:.4f}"]
             )
 
 
@@ -355,7 +362,8 @@ def plot_f_by_category(groups: list[GroupResult], path: Path) -> None:
         ax.bar(x - 0.4 + width * (i + 0.5), values, width, label=name)
     for label, ref in REFERENCE_F.items():
         if any(c in ref for c in categories if c != "overall"):
-            ax.scatter(x, [ref.get(c, np.nan) for c in categories], marker="_", s=400, color="black", zorder=3, label=label)
+            values = [ref.get(c, np.nan) for c in categories]
+            ax.scatter(x, values, marker="_", s=400, color="black", zorder=3, label=label)
     ax.set_xticks(x, categories)
     ax.set_ylim(0.0, 1.05)
     ax.set_ylabel("Overlap F")

@@ -101,10 +101,9 @@ def organise(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, np.ndarray, flo
         width, height, focal = KINECT["width_px"], KINECT["height_px"], KINECT["fx_px"]
         p = xyz[finite]
         with np.errstate(divide="ignore", invalid="ignore"):
-            uv = np.stack(
-                [KINECT["fx_px"] * p[:, 0] / p[:, 2] + KINECT["cx_px"], KINECT["fy_px"] * p[:, 1] / p[:, 2] + KINECT["cy_px"]],
-                axis=1,
-            )
+            u_px = KINECT["fx_px"] * p[:, 0] / p[:, 2] + KINECT["cx_px"]
+            v_px = KINECT["fy_px"] * p[:, 1] / p[:, 2] + KINECT["cy_px"]
+        uv = np.stack([u_px, v_px], axis=1)
         depth = p[:, 2]
     u, v = np.round(uv[:, 0]), np.round(uv[:, 1])
     inside = np.isfinite(u) & np.isfinite(v) & (u >= 0) & (u < width) & (v >= 0) & (v < height) & (depth > 0)
@@ -281,7 +280,8 @@ def upsample_labels(grid: Grid, labels: np.ndarray, max_distance_m: float = 0.02
     h, w = grid.shape
     full = grid.full_xyz_m.reshape(h, b, w, b, 3).transpose(0, 2, 1, 3, 4).reshape(h * w, b * b, 3)
     flat = labels.reshape(-1)
-    cells = np.where((grid.valid.reshape(-1) & (flat >= 0))[:, None], grid.xyz_m.reshape(-1, 3), np.inf).astype(np.float32)
+    labelled = (grid.valid.reshape(-1) & (flat >= 0))[:, None]
+    cells = np.where(labelled, grid.xyz_m.reshape(-1, 3), np.inf).astype(np.float32)
     uniform = np.ones((h, w), dtype=bool)
     for dy, dx in _SHIFTS_9:
         uniform &= shifted(labels, dy, dx, -1) == labels

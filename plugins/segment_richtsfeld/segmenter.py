@@ -87,7 +87,10 @@ class RichtsfeldSegmenter:
         pairs = np.concatenate([rel.structural_pairs, rel.assembly_pairs]).astype(np.int64)
         patches = len(a.table.objects)
         probability = np.concatenate(
-            [model.probabilities("structural", rel.structural, patches), model.probabilities("assembly", rel.assembly, patches)]
+            [
+                model.probabilities("structural", rel.structural, patches),
+                model.probabilities("assembly", rel.assembly, patches),
+            ]
         )
         t1 = time.perf_counter()
         objects = object_labels(a, pairs, probability, self.k)

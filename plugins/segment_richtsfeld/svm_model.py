@@ -140,7 +140,10 @@ class RelationModel:
     def probabilities(self, kind: str, features: np.ndarray, patches: int) -> np.ndarray:
         """P(same object) of each relation of ``kind`` in a scene with ``patches`` candidate patches,
         clutter-corrected (module docstring)."""
-        classifier, stats = (self.structural, self.structural_stats) if kind == "structural" else (self.assembly, self.assembly_stats)
+        if kind == "structural":
+            classifier, stats = self.structural, self.structural_stats
+        else:
+            classifier, stats = self.assembly, self.assembly_stats
         p = p_same(classifier, features)
         return scale_odds(p, clutter_factor(stats, len(features), patches)) if len(p) else p
 
@@ -193,7 +196,8 @@ def load_model(path: str | Path = DEFAULT_MODEL_PATH) -> RelationModel:
         if got != tuple(expected):
             raise ModelError(
                 str(path),
-                f"{kind} features {list(got)} differ from the plugin's {list(expected)}; retrain with `pbd segmenter train`",
+                f"{kind} features {list(got)} differ from the plugin's {list(expected)}; "
+                "retrain with `pbd segmenter train`",
             )
     try:
         return RelationModel(

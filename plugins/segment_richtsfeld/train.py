@@ -89,7 +89,8 @@ def collect(scenes: list[mosd.Scene], grid_params: GridParams, patch_params: Pat
         objects = patch_objects(cloud, a)
         candidates += len(a.table.objects)
         rel = a.relations
-        for samples, pairs, feats in ((structural, rel.structural_pairs, rel.structural), (assembly, rel.assembly_pairs, rel.assembly)):
+        kinds = ((structural, rel.structural_pairs, rel.structural), (assembly, rel.assembly_pairs, rel.assembly))
+        for samples, pairs, feats in kinds:
             samples.features.append(feats)
             samples.same.append(relation_labels(objects, pairs))
             samples.scene.append(np.full(len(pairs), number))
@@ -138,7 +139,8 @@ def train(
 
     structural, assembly, candidates = collect(scenes, grid_params, patch_params, progress)
     classifiers, stats, report = {}, {}, {}
-    for kind, samples, width in (("structural", structural, len(STRUCTURAL_FEATURES)), ("assembly", assembly, len(ASSEMBLY_FEATURES))):
+    kinds = (("structural", structural, len(STRUCTURAL_FEATURES)), ("assembly", assembly, len(ASSEMBLY_FEATURES)))
+    for kind, samples, width in kinds:
         x, y, groups = samples.arrays(width)
         task = progress.add_task(f"fitting {kind} SVM ({len(y)} relations)", total=None) if progress else None
         if c is not None and gamma is not None:

@@ -43,15 +43,27 @@ needs_mosd = pytest.mark.skipif(
 RED, YELLOW, BLUE = (200, 40, 40), (200, 160, 40), (40, 90, 200)
 SCENES = {
     # two boxes side by side, touching, the right one turned: two objects
-    "touching, turned": [Box((0.75, -0.05, Z + 0.06), (0.08, 0.10, 0.12), 0.0, RED), Box((0.76, 0.06, Z + 0.05), (0.08, 0.10, 0.10), 0.4, YELLOW)],
+    "touching, turned": [
+        Box((0.75, -0.05, Z + 0.06), (0.08, 0.10, 0.12), 0.0, RED),
+        Box((0.76, 0.06, Z + 0.05), (0.08, 0.10, 0.10), 0.4, YELLOW),
+    ],
     # two boxes touching side by side, one set 3 cm further back: two objects
-    "touching, stepped": [Box((0.75, -0.05, Z + 0.06), (0.08, 0.10, 0.12), 0.0, RED), Box((0.78, 0.05, Z + 0.05), (0.08, 0.10, 0.10), 0.0, YELLOW)],
+    "touching, stepped": [
+        Box((0.75, -0.05, Z + 0.06), (0.08, 0.10, 0.12), 0.0, RED),
+        Box((0.78, 0.05, Z + 0.05), (0.08, 0.10, 0.10), 0.0, YELLOW),
+    ],
     # a small box on a large one: two objects
-    "stacked": [Box((0.75, 0.0, Z + 0.04), (0.16, 0.16, 0.08), 0.3, RED), Box((0.75, 0.0, Z + 0.13), (0.06, 0.08, 0.10), 0.0, BLUE)],
+    "stacked": [
+        Box((0.75, 0.0, Z + 0.04), (0.16, 0.16, 0.08), 0.3, RED),
+        Box((0.75, 0.0, Z + 0.13), (0.06, 0.08, 0.10), 0.0, BLUE),
+    ],
     # one box showing three faces: one object, not three
     "one box": [Box((0.75, 0.0, Z + 0.06), (0.08, 0.10, 0.12), 0.5, RED)],
     # a can next to a box, apart: two objects
-    "can and box": [Cylinder((0.72, 0.12, Z), 0.04, 0.10, BLUE), Box((0.75, -0.08, Z + 0.06), (0.06, 0.10, 0.12), 0.4, RED)],
+    "can and box": [
+        Cylinder((0.72, 0.12, Z), 0.04, 0.10, BLUE),
+        Box((0.75, -0.08, Z + 0.06), (0.06, 0.10, 0.12), 0.4, RED),
+    ],
 }
 
 
@@ -229,10 +241,22 @@ def test_plugin_registers_the_segmenter_and_the_train_command():
 # oracle segmenter returns). (kind, position (x, y) or (x, y, z), yaw, rgb, size or None) per object.
 TOP = 0.73
 SIM_LAYOUTS = {
-    "box and can touching": [("carton", (0.70, -0.03), 0.3, (0.8, 0.6, 0.2), None), ("can", (0.70, 0.055), 0.0, (0.2, 0.7, 0.3), None)],
-    "block on a carton": [("carton", (0.70, 0.0), 0.2, (0.8, 0.2, 0.2), (0.12, 0.12, 0.06)), ("block", (0.70, 0.0, TOP + 0.06), 0.5, (0.2, 0.3, 0.8), None)],
-    "can behind a box": [("box", (0.62, 0.0), 0.0, (0.8, 0.2, 0.2), (0.05, 0.12, 0.10)), ("can", (0.70, 0.0), 0.0, (0.2, 0.7, 0.3), (0.033, 0.16))],
-    "cartons touching, turned": [("carton", (0.70, -0.05), 0.0, (0.8, 0.2, 0.2), None), ("carton", (0.71, 0.05), 0.5, (0.2, 0.3, 0.8), None)],
+    "box and can touching": [
+        ("carton", (0.70, -0.03), 0.3, (0.8, 0.6, 0.2), None),
+        ("can", (0.70, 0.055), 0.0, (0.2, 0.7, 0.3), None),
+    ],
+    "block on a carton": [
+        ("carton", (0.70, 0.0), 0.2, (0.8, 0.2, 0.2), (0.12, 0.12, 0.06)),
+        ("block", (0.70, 0.0, TOP + 0.06), 0.5, (0.2, 0.3, 0.8), None),
+    ],
+    "can behind a box": [
+        ("box", (0.62, 0.0), 0.0, (0.8, 0.2, 0.2), (0.05, 0.12, 0.10)),
+        ("can", (0.70, 0.0), 0.0, (0.2, 0.7, 0.3), (0.033, 0.16)),
+    ],
+    "cartons touching, turned": [
+        ("carton", (0.70, -0.05), 0.0, (0.8, 0.2, 0.2), None),
+        ("carton", (0.71, 0.05), 0.5, (0.2, 0.3, 0.8), None),
+    ],
 }
 
 
