@@ -24,6 +24,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ranker", metavar="NAME", help="grasp-ranker plugin (overrides the program's)")
     p.add_argument("--scene", metavar="SCENE", help="scene name or YAML path (overrides the program's)")
     p.add_argument("--backend", default="sim", metavar="NAME", help="robot backend (default: sim)")
+    p.add_argument("--strategy", choices=("ranked", "demonstrated"),
+                   help="select-grasp strategy for every select-grasp step (overrides the program's)")
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -84,6 +86,8 @@ def run_once(program_path: Path, args, seed: int | None, out_dir: Path | None, p
     registry = default_registry()
     known = {kind: registry.names(kind) for kind in ("segmenter", "sampler", "ranker")}
     program = load_program(program_path, known_plugins=known)
+    if getattr(args, "strategy", None):
+        program = with_strategy(program, args.strategy, str(program_path))
     backend = registry.get("backend", args.backend)
     scene = args.scene or program.scene
     record = RunRecord(program.name, str(program_path), seed, scene, args.backend)
@@ -102,6 +106,23 @@ def run_once(program_path: Path, args, seed: int | None, out_dir: Path | None, p
             if out_dir is not None:
                 write_outputs(record, interpreter, out_dir)
     return record, interpreter
+
+
+def with_strategy(program, strategy: str, file: str):
+    """The program with every select-grasp step set to ``strategy`` (checked like a loaded program)."""
+    from pbd.errors import ProgramValidationError
+    from pbd.validation import check_program
+
+    program = program.model_copy(deep=True)
+    for step in program.steps:
+        if step.action == "select-grasp":
+            step.strategy = strategy
+    errors = check_program(program)
+    if errors:
+        for error in errors:
+            error.file = file
+        raise ProgramValidationError(file, errors)
+    return program
 
 
 def write_outputs(record, interpreter, out_dir: Path) -> None:
