@@ -4,8 +4,9 @@
 Objects are :class:`sim.objects.entry.BenchObject` entries wrapping a :class:`sim.catalog.ObjectKind`,
 so any world can spawn them (``world.add_object("target", get_object("hammer").kind, (0.65, 0.0))``).
 Most are compound bodies of primitive parts with the parts' masses and inertia
-(:mod:`sim.objects.parts`); three are pybullet_data meshes. :mod:`sim.objects.household` holds the
-mugs, cans, bottles, jars, boxes and toys, :mod:`sim.objects.tools` the tools and awkward shapes.
+(:mod:`sim.objects.parts`); two (the duck and the red mug) are pybullet_data meshes.
+:mod:`sim.objects.household` holds the mugs, cans, bottles, jars, boxes and toys,
+:mod:`sim.objects.tools` the tools and awkward shapes.
 The kinds of :mod:`sim.catalog` (box, can, mug, ...) can be used in object sets too
 (:mod:`sim.objects.sets`), where the set says their role.
 """

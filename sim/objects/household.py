@@ -89,6 +89,13 @@ def _tape_roll() -> list[P.Part]:
     return P.ring(0.048, 0.012, 0.048, 0.13, segments=16, rgba=(0.7, 0.55, 0.3, 1.0))
 
 
+def _paper_cup() -> list[P.Part]:
+    """An empty paper cup: light and hollow, a 12-segment wall slightly wider at the top than a can."""
+    white = (0.95, 0.95, 0.95, 1.0)
+    return P.ring(0.04, 0.003, 0.1, 0.01, segments=12, rgba=white) + [
+        P.cylinder(0.036, 0.004, 0.002, (0.0, 0.0, 0.002), white)]
+
+
 OBJECTS: list[BenchObject] = [
     BenchObject(compound("coffee-mug", _coffee_mug(), 0.6, "a blue ceramic mug with a handle, 8.2 cm across, hollow"),
                 "trained", "mug"),
@@ -120,7 +127,6 @@ OBJECTS: list[BenchObject] = [
                 "novel", "tape"),
     BenchObject(mesh_kind("red-mug", "objects/mug.urdf", 0.3, 0.6, footprint_m=(0.088, 0.128),
                           rgba=(0.85, 0.2, 0.2, 1.0), description="pybullet_data's mug"), "novel", "mug"),
-    BenchObject(mesh_kind("teddy-bear", "teddy_vhacd.urdf", 0.12, 1.0, footprint_m=(0.084, 0.101),
-                          rgba=(0.55, 0.35, 0.2, 1.0), description="pybullet_data's teddy bear, 10 cm"),
-                "novel", "toy"),
+    BenchObject(compound("paper-cup", _paper_cup(), 0.6, "an empty paper cup, 8 cm across, 10 cm tall, 12 g"),
+                "novel", "cup"),
 ]

@@ -27,7 +27,7 @@ objects:
   - glass-jar
   - cracker-box
   - tape-roll
-  - teddy-bear
+  - paper-cup
   - game-controller
   - tongs
   - detergent-bottle

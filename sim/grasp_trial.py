@@ -1,0 +1,263 @@
+"""One trial of the grasp experiment in one simulated world, and the scripted demonstrator.
+
+A trial is an object at a pose. :class:`TrialRig` holds a world (the Fetch, a table, the head camera,
+the arm and gripper of :mod:`sim.execution`) and the plugins, and for a trial:
+
+1. puts the arm in its tuck pose, the object alone on the table at the pose, and lets it settle;
+2. looks once (the head camera aimed at the object) and segments (``oracle`` by default: the object is
+   alone, so the simulator's mask crops it exactly; ``euclidean`` works too), samples one candidate
+   set (``antipodal``) and computes the metrics and object features once: every ranker ranks *this*
+   candidate set (:class:`Look`);
+3. for each ranker, from the same start state (``SimWorld.saved_state`` restores it), executes the
+   ranker's top grasp: the first candidate in its order that the arm can reach (plan found with IK
+   before anything moves; the executor's fallback does the same), and records the outcome.
+
+Reproducibility: pybullet is deterministic, a world reused for many trials gives bit-identical
+results (checked), and IK's random restarts are reseeded from the trial's seed and the candidate's
+index before every plan, so a result does not depend on which worker ran the trial or what ran before.
+
+The scripted demonstrator (:meth:`TrialRig.demonstrate`) stands in for the paper's user: among the
+candidates of one look it tries grasps in a seeded random order until it has found a few that lift
+the object (or run out of tries), and picks the one that held the object most steadily (least
+rotation of the object in the hand); that choice, with every candidate's metrics, is one selection.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from dataclasses import dataclass, field
+from importlib import import_module
+
+import numpy as np
+import pybullet as pb
+
+from pbd import features, metrics
+from pbd.grasp import FETCH_GRIPPER, Grasp
+from pbd.plugin_types import Ranking, RankingContext
+from pbd.plugins import PluginRegistry, default_registry, make_manager
+from pbd.robot import GraspOutcome
+from pbd.segment import Segment
+from sim import catalog
+from sim.camera import HeadCamera
+from sim.fetch_model import FINGER_JOINTS
+from sim.world import STOW_POSE, SimWorld
+
+TABLE_HEIGHT_M = 0.73
+LOOK_ABOVE_M = 0.05
+"""The camera aims this far above the object's resting point."""
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Where an object stands for a trial: bottom centre (x, y) on the table and yaw."""
+
+    index: int
+    x_m: float
+    y_m: float
+    yaw_deg: float
+
+
+def trial_poses(n: int) -> list[Pose]:
+    """The ``n`` preselected test poses, the same for every object: four positions on a 0.1 x 0.2 m
+    grid in front of the robot, each with four yaws 45 degrees apart, every pose's yaw offset by a
+    further 11.25 degrees per position, so the first 16 have 16 different headings."""
+    positions = ((0.60, -0.10), (0.70, 0.10), (0.60, 0.10), (0.70, -0.10))
+    return [Pose(k, *positions[k % 4], (45.0 * (k // 4) + 11.25 * (k % 4)) % 360.0) for k in range(n)]
+
+
+def training_poses(n: int) -> list[Pose]:
+    """Poses for the demonstrator's selections: none coincides with a test pose."""
+    positions = ((0.65, 0.0), (0.62, -0.06), (0.68, 0.06), (0.64, 0.08))
+    return [Pose(k, *positions[k % 4], (30.0 + 67.5 * k) % 360.0) for k in range(n)]
+
+
+def stable_seed(*parts) -> int:
+    """A 31-bit seed from the parts' text, the same in every process and Python version."""
+    return zlib.crc32(":".join(str(p) for p in parts).encode()) & 0x7FFFFFFF
+
+
+def object_kind(name: str) -> catalog.ObjectKind:
+    """A benchmark object's kind, or a sim.catalog kind."""
+    from sim.objects import OBJECTS
+
+    return OBJECTS[name].kind if name in OBJECTS else catalog.get_kind(name)
+
+
+@dataclass(frozen=True)
+class RigSettings:
+    """How every worker's rig is set up (picklable: sent to worker processes)."""
+
+    image_px: tuple[int, int] = (640, 480)
+    """Head camera image size (width, height)."""
+    segmenter: str = "oracle"
+    sampler: str = "antipodal"
+    plugin_modules: tuple[str, ...] = ()
+    """Extra plugin modules to register (tests); with ``load_entry_points`` the installed ones too."""
+    load_entry_points: bool = True
+    settle_s: float = 0.5
+
+
+def make_registry(settings: RigSettings) -> PluginRegistry:
+    if settings.load_entry_points and not settings.plugin_modules:
+        return default_registry()
+    modules = [import_module(name) for name in settings.plugin_modules]
+    return PluginRegistry(make_manager(modules, load_entry_points=settings.load_entry_points))
+
+
+@dataclass
+class Look:
+    """One look at the object and the candidate set every ranker ranks."""
+
+    segment: Segment
+    context: RankingContext
+    feasible: dict[int, bool] = field(default_factory=dict)
+    """Candidate index -> whether the arm can reach it (cached: the start state is the same)."""
+
+    @property
+    def candidates(self) -> list[Grasp]:
+        return self.context.candidates
+
+
+@dataclass(frozen=True)
+class Executed:
+    """What happened to one ranker's (or the demonstrator's) grasp."""
+
+    outcome: GraspOutcome
+    candidate: int
+    """Index of the executed candidate in the look's candidate list (-1: none executed)."""
+    rank: int
+    """Its position in the ranker's order (0: the ranker's first choice)."""
+    skipped: int
+    """Candidates ranked above it that the arm cannot reach."""
+    rotation_deg: float = float("nan")
+    """How far the object turned between rest and the end of the lift."""
+
+
+class TrialRig:
+    """A world with the Fetch and a table, the head camera, the manipulator and the plugins."""
+
+    def __init__(self, settings: RigSettings = RigSettings()):
+        from sim.execution import Manipulator
+
+        self.settings = settings
+        self.world = SimWorld()
+        self.world.add_table()
+        width, height = settings.image_px
+        self.camera = HeadCamera(self.world, width_px=width, height_px=height)
+        self.manipulator = Manipulator.attach(self.world)
+        self.registry = make_registry(settings)
+        self.segmenter = self.registry.get("segmenter", settings.segmenter)
+        self.sampler = self.registry.get("sampler", settings.sampler)
+
+    def close(self) -> None:
+        self.manipulator.close()
+        self.world.close()
+
+    # ----- a trial's start state -----
+    def place(self, object_name: str, pose: Pose) -> None:
+        """Tuck the arm, open the fingers, and put the object alone on the table at ``pose``."""
+        world = self.world
+        world.remove_objects()
+        start = dict(STOW_POSE)
+        start.update({name: 0.04 for name in FINGER_JOINTS})
+        world.set_joint_positions(start)
+        world.add_object("target", object_kind(object_name), (pose.x_m, pose.y_m), math.radians(pose.yaw_deg))
+        world.settle(self.settings.settle_s)
+
+    def look(self, seed: int) -> Look | None:
+        """Look, segment, sample and compute metrics once; None when nothing was segmented."""
+        body = self.world.objects[0].body
+        lo, hi = pb.getAABB(body, -1, physicsClientId=self.world.client)
+        target = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + LOOK_ABOVE_M])
+        cloud = self.camera.look(target)
+        segmentation = self.segmenter.segment(cloud)
+        segment = _target_segment(segmentation.segments, cloud, self.world.objects[0].label)
+        if segment is None:
+            return None
+        grasps = list(self.sampler.sample(cloud, segmentation, segment, FETCH_GRIPPER))
+        env = metrics.environment_points(cloud, segment)
+        m = metrics.grasp_metrics(grasps, env, segment.points_m) if grasps else np.zeros((0, 5))
+        context = RankingContext(grasps, m, features.object_features(segment), segment, env, seed=seed)
+        return Look(segment, context)
+
+    # ----- executing -----
+    def _reseed(self, seed: int) -> None:
+        # IK's random restarts draw from the kinematics copy's generator; reseed it so a plan does not
+        # depend on what was planned before (sim.kinematics.Kinematics has no public reseed yet).
+        self.manipulator.kinematics._rng = np.random.default_rng(seed)
+
+    def reachable(self, look: Look, index: int, seed: int) -> bool:
+        if index not in look.feasible:
+            from sim.execution import plan_grasp
+
+            self._reseed(stable_seed(seed, "plan", index))
+            look.feasible[index] = not isinstance(plan_grasp(self.manipulator, look.candidates[index]), str)
+        return look.feasible[index]
+
+    def execute(self, look: Look, index: int, seed: int) -> tuple[GraspOutcome, float]:
+        """Execute candidate ``index`` from the current state, then put the state back; the outcome and
+        the object's rotation (degrees) between rest and the end of the hold."""
+        from sim.execution import execute_grasp
+
+        world = self.world
+        body = world.objects[0].body
+        with world.saved_state():
+            before = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)[1]
+            self._reseed(stable_seed(seed, "plan", index))
+            outcome = execute_grasp(self.manipulator, look.candidates[index])
+            after = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)[1]
+        self.manipulator.held = None
+        return outcome, _angle_deg(before, after)
+
+    def execute_ranking(self, look: Look, ranking: Ranking, seed: int) -> Executed:
+        """The ranker's top reachable grasp, executed (outcome stage 'unreachable' when none is)."""
+        skipped = 0
+        for rank, index in enumerate(ranking.order):
+            if not self.reachable(look, index, seed):
+                skipped += 1
+                continue
+            outcome, rotation = self.execute(look, index, seed)
+            return Executed(outcome, index, rank, skipped, rotation)
+        message = f"none of the {len(look.candidates)} candidates is reachable"
+        return Executed(GraspOutcome(False, "unreachable", message), -1, -1, skipped)
+
+    # ----- the scripted demonstrator -----
+    def demonstrate(self, look: Look, seed: int, max_tries: int, enough: int) -> tuple[int | None, int, int]:
+        """(chosen candidate or None, grasps tried, grasps that succeeded); see the module docstring."""
+        order = np.random.default_rng(seed).permutation(len(look.candidates))
+        tried, good = 0, []
+        for index in order:
+            if tried >= max_tries or len(good) >= enough:
+                break
+            if not self.reachable(look, int(index), seed):
+                continue
+            tried += 1
+            outcome, rotation = self.execute(look, int(index), seed)
+            if outcome.success:
+                good.append((rotation, int(index)))
+        if not good:
+            return None, tried, 0
+        return min(good)[1], tried, len(good)
+
+
+def _target_segment(segments: list[Segment], cloud, label: int) -> Segment | None:
+    """The segment holding most of the object's points (by the simulator's labels), None if none does.
+
+    The object is alone on the table, but a segmenter may also return table remnants (or, as the oracle
+    does with the camera's uint16 labels, everything unlabelled as one more segment)."""
+    labels = np.asarray(cloud.labels).reshape(-1) if cloud.labels is not None else None
+    if labels is None:
+        return max(segments, key=len) if segments else None
+    best, best_hits = None, 0
+    for segment in segments:
+        hits = int(np.count_nonzero(labels[segment.indices] // 10 == label // 10))
+        if hits > best_hits and hits >= 0.5 * len(segment):
+            best, best_hits = segment, hits
+    return best
+
+
+def _angle_deg(q1, q2) -> float:
+    """Angle of the rotation between two xyzw quaternions, in degrees."""
+    dot = abs(float(np.dot(np.asarray(q1), np.asarray(q2))))
+    return math.degrees(2.0 * math.acos(min(1.0, dot)))
