@@ -34,16 +34,18 @@ from sim.motion import Arm
 from sim.planning import FINGERTIP_M
 from sim.world import SimWorld
 
-APPROACH_SPEED_M_S = 0.05
-"""Speed of the last 0.1 m to the grasp and of the descent before a release."""
-MOVE_SPEED_M_S = 0.15
-"""Speed of the other straight-line moves (descents to the pre-grasp, lifts, retreats)."""
+APPROACH_SPEED_M_S = 0.06
+"""Mean hand speed of the last 0.1 m to the grasp and of the descent before a release."""
+MOVE_SPEED_M_S = 0.12
+"""Mean hand speed of the other straight-line moves (descents, lifts, carries, retreats)."""
 LIFT_M = 0.12
 HOLD_S = 1.0
 MIN_LIFT_M = 0.05
 """A grasp counts when the object is at least this far above where it rested after the hold."""
 CARRY_ABOVE_M = 0.10
 """The carry ends this far above the release pose; the rest is a slow straight descent."""
+CARRY_JOINT_SPEED_RAD_S = 0.6
+"""Peak joint speed of a joint-space carry (slower than an empty arm's, so the object does not swing)."""
 RETREAT_M = 0.10
 IK_SOLUTIONS_TRIED = 3
 """Different arm configurations tried for a pre-grasp or release pose before giving up."""
@@ -185,26 +187,15 @@ def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
     planner.update(held=body, hand=hand)
     below_m = hand.position_m[2] - _aabb(world, body)[0][2]
     """How far the held object reaches below the hand."""
-    plan = None
-    for rotation in (np.asarray(target.hand_rotation, dtype=float), target.hand_rotation @ _FLIP):
-        release = Pose(np.asarray(target.hand_position_m, dtype=float), rotation)
-        above = Pose(release.position_m + [0.0, 0.0, CARRY_ABOVE_M], rotation)
-        q_above = kin.solve(above.position_m, rotation, seed=READY_Q)
-        if q_above is None:
-            continue
-        route = planner.approach_from_above(above, q_above, arm.q(), below_m=below_m)
-        if route is None:
-            continue
-        lower = planner.line(route[1][-1], release)
-        if lower is not None:
-            plan = (route[0], route[1], lower, release)
-            break
+    plan = _plan_place(m, target, below_m)
     if plan is None:
         return outcome(False, "ik", "no way to the release pose from above")
-    travel, descend, lower, release = plan
-    arm.travel(travel)
-    if len(descend) > 1:
-        arm.run_line(descend, MOVE_SPEED_M_S)
+    carry, lower, release = plan
+    for kind, path in carry:
+        if kind == "travel":
+            arm.travel(path, speed_rad_s=CARRY_JOINT_SPEED_RAD_S)
+        elif len(path) > 1:
+            arm.run_line(path, MOVE_SPEED_M_S)
     if gripper.held_body() != body:
         return outcome(False, "carry", "the object fell out of the hand while carrying")
 
@@ -216,10 +207,9 @@ def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
         return outcome(False, "lower", "the hand did not get down to the release pose")
     gripper.open(steps=int(0.5 / world.time_step_s))
     m.held = None
-    hand = arm.hand_pose()
-    back = planner.line(arm.q(), Pose(hand.position_m - RETREAT_M * hand.rotation[:, 0], hand.rotation))
+    back = _retreat_path(m)
     if back is None:
-        return outcome(False, "retreat", "no straight path back from the release pose")
+        return outcome(False, "retreat", "no straight path away from the released object")
     arm.run_line(back, MOVE_SPEED_M_S)
     _wait(m, SETTLE_S)
     lo, hi = _aabb(world, body)
@@ -228,6 +218,58 @@ def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
     if error > target.tolerance_m:
         return outcome(False, "settle", f"the object came to rest {error * 100:.1f} cm from the target", error, rest)
     return outcome(True, "done", f"placed {error * 100:.1f} cm from the target", error, rest)
+
+
+def _plan_place(m: Manipulator, target: PlaceTarget, below_m: float):
+    """(carry legs, lower path, release pose) for a place, or None. The carry is a Cartesian route
+    when there is one (the object stays upright), else a joint-space travel and a descent."""
+    planner = m.arm.planner
+    for release in _release_poses(target):
+        above = Pose(release.position_m + [0.0, 0.0, CARRY_ABOVE_M], release.rotation)
+        legs = planner.carry_route(m.arm.q(), above, below_m)
+        if legs is not None:
+            lower = planner.line(legs[-1][-1], release)
+            if lower is not None:
+                return [("line", leg) for leg in legs], lower, release
+        for q_above in m.kinematics.solutions(above.position_m, release.rotation, max_count=IK_SOLUTIONS_TRIED):
+            route = planner.approach_from_above(above, q_above, m.arm.q(), below_m=below_m)
+            if route is None:
+                continue
+            travel, descend = route
+            lower = planner.line(descend[-1], release)
+            if lower is not None:
+                return [("travel", travel), ("line", descend)], lower, release
+    return None
+
+
+def _release_poses(target: PlaceTarget) -> list[Pose]:
+    """The release pose asked for and, when the approach is near vertical, the same turned half a turn
+    about it: the object then stays upright and lands on the same spot (the hand moves to keep it
+    there). A flip about a tilted approach would turn the object over, so it is not offered."""
+    rotation = np.asarray(target.hand_rotation, dtype=float)
+    hand = np.asarray(target.hand_position_m, dtype=float)
+    poses = [Pose(hand, rotation)]
+    if abs(rotation[2, 0]) > 0.97:
+        turn = rotation @ _FLIP @ rotation.T
+        spot = np.asarray(target.object_position_m, dtype=float)
+        poses.append(Pose(spot - turn @ (spot - hand), rotation @ _FLIP))
+    return poses
+
+
+def _retreat_path(m: Manipulator) -> list[np.ndarray] | None:
+    """A straight line out of the released object's way: back along the approach, else up, else a
+    shorter way back."""
+    hand = m.arm.hand_pose()
+    back, up = -hand.rotation[:, 0], np.array([0.0, 0.0, 1.0])
+    for direction, distance in ((back, RETREAT_M), (up, RETREAT_M), (_unit(back + up), RETREAT_M), (back, RETREAT_M / 2)):
+        path = m.arm.planner.line(m.arm.q(), Pose(hand.position_m + distance * direction, hand.rotation))
+        if path is not None:
+            return path
+    return None
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
 
 
 def _wait(m: Manipulator, seconds: float) -> None:

@@ -19,11 +19,14 @@ coincides with ``base_link``).
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+from pathlib import Path
 from typing import NamedTuple, Sequence
 
 import numpy as np
 import pybullet as pb
 
+from pbd.atomic import atomic_write_text
 from pbd.geometry import quaternion_from_matrix
 from sim.fetch_model import ARM_JOINTS, GRIPPER_LINK, TORSO_JOINT, fetch_urdf_path
 
@@ -95,10 +98,11 @@ class Kinematics:
     Use as a context manager, or call :meth:`close`. Joint vectors are the seven ``ARM_JOINTS`` in order.
     """
 
-    def __init__(self, torso_m: float, urdf_path: str | None = None, seed: int = 0):
+    def __init__(self, torso_m: float, urdf_path: str | Path | None = None, seed: int = 0):
         self.torso_m = float(torso_m)
         self.client = pb.connect(pb.DIRECT)
-        self.body = pb.loadURDF(str(urdf_path or fetch_urdf_path()), useFixedBase=True, physicsClientId=self.client)
+        self.body = pb.loadURDF(str(collision_only_urdf(urdf_path or fetch_urdf_path())), useFixedBase=True,
+                                physicsClientId=self.client)
         infos = [pb.getJointInfo(self.body, j, physicsClientId=self.client) for j in range(self._num_joints())]
         index = {info[1].decode(): info[0] for info in infos}
         links = {info[12].decode(): info[0] for info in infos}
@@ -282,6 +286,21 @@ class Kinematics:
 
     def _num_joints(self) -> int:
         return pb.getNumJoints(self.body, physicsClientId=self.client)
+
+
+def collision_only_urdf(path: str | Path) -> Path:
+    """A copy of the URDF at ``path`` without its visual meshes, beside it (built once). The
+    kinematics copy never renders, and skipping the visual meshes cuts its load from about 0.5 s to
+    0.06 s."""
+    path = Path(path)
+    out = path.with_name(path.stem + "-collision.urdf")
+    if not out.exists() or out.stat().st_mtime < path.stat().st_mtime:
+        robot = ET.fromstring(path.read_text())
+        for link in robot.iter("link"):
+            for visual in link.findall("visual"):
+                link.remove(visual)
+        atomic_write_text(out, ET.tostring(robot, encoding="unicode"))
+    return out
 
 
 def _quaternion(rotation: np.ndarray) -> list[float]:

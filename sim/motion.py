@@ -23,7 +23,7 @@ from sim.kinematics import Kinematics, Pose, pose_error
 from sim.planning import Planner
 from sim.world import SimWorld
 
-JOINT_SPEED_RAD_S = 1.0
+JOINT_SPEED_RAD_S = 1.2
 """Peak joint speed of travel moves (the Fetch's limits are 1.26 to 2.27 rad/s)."""
 REACHED_M = 0.004
 REACHED_RAD = np.radians(2.0)
@@ -65,17 +65,19 @@ class Arm:
 
     # ----- motion -----
     def travel(self, path: list[np.ndarray], speed_rad_s: float = JOINT_SPEED_RAD_S) -> None:
-        """Run a joint-space path (from :meth:`travel_path`), each leg a quintic move at ``speed_rad_s`` peak."""
+        """Run a joint-space path (from :meth:`sim.planning.Planner.travel_path`), each leg a quintic
+        move whose fastest joint peaks at ``speed_rad_s``."""
         for a, b in zip(path[:-1], path[1:]):
             self.follow([a, b], duration_s=_PEAK_OVER_MEAN * float(np.abs(b - a).max()) / speed_rad_s)
 
     def run_line(self, path: list[np.ndarray], speed_m_s: float, stop: Callable[[], bool] | None = None) -> bool:
-        """Run a straight-line path (from :meth:`sim.planning.Planner.line`) at ``speed_m_s`` on average,
-        slower where the joints would exceed JOINT_SPEED_RAD_S; ``stop`` as in :meth:`follow`."""
+        """Run a straight-line path (from :meth:`sim.planning.Planner.line`) at a mean hand speed of
+        ``speed_m_s``, slower where a joint would peak above JOINT_SPEED_RAD_S; ``stop`` as in :meth:`follow`."""
         kin = self.kinematics
         length = float(np.linalg.norm(kin.forward(path[-1]).position_m - kin.forward(path[0]).position_m))
-        joint_s = float(np.abs(np.diff(np.stack(path), axis=0)).sum(axis=0).max()) / JOINT_SPEED_RAD_S
-        return self.follow(path, duration_s=_PEAK_OVER_MEAN * max(length / speed_m_s, joint_s, 0.05), stop=stop)
+        joint_rad = float(np.abs(np.diff(np.stack(path), axis=0)).sum(axis=0).max())
+        duration = max(length / speed_m_s, _PEAK_OVER_MEAN * joint_rad / JOINT_SPEED_RAD_S, 0.05)
+        return self.follow(path, duration_s=duration, stop=stop)
 
     def move_line(self, goal: Pose, speed_m_s: float, what: str = "move", check: bool = True) -> None:
         """Plan and run a straight line to ``goal``: UnreachableError before any motion when the line

@@ -173,6 +173,31 @@ class Planner:
         return None
 
 
+    def carry_route(self, start_q: np.ndarray, goal: Pose, below_m: float) -> list[list[np.ndarray]] | None:
+        """Straight lines that take the hand (holding something that reaches ``below_m`` under
+        gripper_link) from the pose at ``start_q`` to ``goal`` without turning it over: one line when
+        that is clear of everything by TRAVEL_MARGIN_M, else up to a height clear of every obstacle,
+        across, and down. The hand only turns about the vertical, so the held object stays upright
+        and does not swing. None when neither works."""
+        kin = self.kinematics
+        start = kin.forward(start_q)
+        direct = self.line(start_q, goal, margin_m=TRAVEL_MARGIN_M)
+        if direct is not None:
+            return [direct]
+        top = max((box[1][2] for box in self.boxes), default=0.0)
+        height = max(top + HOVER_CLEARANCE_M + below_m, start.position_m[2], goal.position_m[2])
+        corners = (Pose(np.append(start.position_m[:2], height), start.rotation),
+                   Pose(np.append(goal.position_m[:2], height), goal.rotation), goal)
+        legs, q = [], np.asarray(start_q, dtype=float)
+        for corner in corners:
+            leg = self.line(q, corner, margin_m=TRAVEL_MARGIN_M)
+            if leg is None:
+                return None
+            legs.append(leg)
+            q = leg[-1]
+        return legs
+
+
 def _aabb(world: SimWorld, body: int) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = pb.getAABB(body, -1, physicsClientId=world.client)
     return np.array(lo), np.array(hi)

@@ -1,0 +1,70 @@
+"""The simulator as a plugin: the ``sim`` robot backend and the ``pbd scenes`` command.
+
+Registered through the entry point ``sim = "sim.plugin"`` like any third-party plugin; the core never
+imports this package.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+from typing import Iterator
+
+import pbd
+from pbd.errors import SceneError
+from pbd.plugins import hookimpl
+
+
+class SimBackend:
+    """Opens a simulated Fetch in front of a table scene (pybullet DIRECT, or the GUI)."""
+
+    name = "sim"
+    version = pbd.__version__
+
+    @contextlib.contextmanager
+    def open(self, scene: str | None, seed: int | None, gui: bool = False) -> Iterator["SimRobot"]:
+        """Build ``scene`` (a bundled name or a YAML path), perturbed by ``seed`` (None: as written),
+        and yield a :class:`sim.robot.SimRobot` on it; everything is disconnected on exit."""
+        from sim.robot import SimRobot
+        from sim.scene import build_scene, load_scene, perturb, scene_names
+        from sim.world import SimWorld
+
+        if scene is None:
+            raise SceneError("(none)", "the simulator needs a scene: give the program a 'scene' or pass --scene",
+                             choices=scene_names())
+        spec = perturb(load_scene(scene), seed)
+        with SimWorld(gui=gui) as world:
+            build_scene(world, spec)
+            robot = SimRobot(world)
+            try:
+                yield robot
+            finally:
+                robot.close()
+
+    def scene_names(self) -> list[str]:
+        """The bundled scenes (what ``pbd scenes`` lists)."""
+        from sim.scene import scene_names
+
+        return list(scene_names())
+
+
+@hookimpl
+def pbd_robot_backends():
+    return [SimBackend()]
+
+
+@hookimpl
+def pbd_add_commands(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+    p = commands.add_parser("scenes", help="list the simulator's bundled scenes")
+    p.set_defaults(func=scenes_command)
+
+
+def scenes_command(args: argparse.Namespace) -> int:
+    from sim.scene import load_scene, scene_names
+
+    for name in scene_names():
+        scene = load_scene(name)
+        kinds = ", ".join(f"{o.name} ({o.kind})" for o in scene.objects)
+        print(f"{name}: {scene.description or ''}".rstrip())
+        print(f"    objects: {kinds}")
+    return 0

@@ -1,0 +1,137 @@
+"""The simulated Fetch as a :class:`pbd.robot.Robot`: what the interpreter drives in the simulator.
+
+:class:`SimRobot` wraps a :class:`~sim.world.SimWorld` with its head camera and the arm, gripper and
+IK copy of :mod:`sim.execution`. Poses are in the robot's base frame, which in the simulator is the
+world frame. Besides the protocol it offers :meth:`SimRobot.ground_truth` (every object's true pose,
+for run records) and :meth:`SimRobot.stow`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pbd.cloud import PointCloud
+from pbd.errors import MotionError, RobotError, UnreachableError
+from pbd.grasp import Grasp
+from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
+from sim.camera import HeadCamera
+from sim.execution import Manipulator, execute_grasp, place
+from sim.ground_truth import scene_summary
+from sim.kinematics import READY_Q, STOW_Q, Pose
+from sim.world import SimWorld
+
+LOOK_TARGETS = ("table",)
+"""Named look targets; anything else must be a base-frame point."""
+MOVE_SPEED_M_S = 0.12
+_STOWED_RAD = 0.05
+
+
+class SimRobot:
+    """The Robot protocol over a SimWorld. Create after the scene is built; :meth:`close` before the world."""
+
+    def __init__(self, world: SimWorld, camera: HeadCamera | None = None):
+        self.world = world
+        self.camera = camera or HeadCamera(world)
+        self.manipulator = Manipulator.attach(world)
+
+    def close(self) -> None:
+        self.manipulator.close()
+
+    # ----- perception -----
+    def look(self, target: "str | np.ndarray") -> PointCloud:
+        """Point the head at the table's centre ('table') or a base-frame point and capture a cloud.
+
+        An empty arm that is out of its stowed pose is stowed first, so it does not hide the table.
+        """
+        if isinstance(target, str):
+            if target != "table":
+                raise RobotError(f"unknown look target {target!r}; use one of {list(LOOK_TARGETS)} or a point [x, y, z]")
+            table = self.world.table
+            if table is None:
+                raise RobotError("look target 'table': the scene has no table")
+            point = np.array([table.centre_m[0], table.centre_m[1], table.height_m])
+        else:
+            point = np.asarray(target, dtype=float).reshape(3)
+        if self.manipulator.held is None and not self._stowed():
+            self.stow()
+        return self.camera.look(point)
+
+    # ----- arm and gripper -----
+    def is_reachable(self, position_m: np.ndarray, rotation: np.ndarray) -> bool:
+        """Whether IK finds a solution for gripper_link at the pose (or turned half a turn about its
+        approach, which grasp execution also accepts)."""
+        kin = self.manipulator.kinematics
+        rotation = np.asarray(rotation, dtype=float)
+        return any(
+            kin.solve(position_m, r, seed=READY_Q) is not None for r in (rotation, rotation @ np.diag([1.0, -1.0, -1.0]))
+        )
+
+    def move_arm(self, position_m: np.ndarray, rotation: np.ndarray) -> None:
+        """Travel clear of the table to the pose; UnreachableError (no IK or no clear route, nothing
+        moved) or MotionError (the hand did not arrive)."""
+        m = self.manipulator
+        goal = Pose(np.asarray(position_m, dtype=float), np.asarray(rotation, dtype=float))
+        m.arm.planner.update(held=m.held, hand=m.arm.hand_pose())
+        solutions = list(m.kinematics.solutions(goal.position_m, goal.rotation))
+        if not solutions:
+            raise UnreachableError("arm target", tuple(goal.position_m), "no IK solution")
+        for q in solutions:
+            route = m.arm.planner.approach_from_above(goal, q, m.arm.q())
+            if route is not None:
+                travel, descend = route
+                m.arm.travel(travel)
+                if len(descend) > 1:
+                    m.arm.run_line(descend, MOVE_SPEED_M_S)
+                break
+        else:
+            raise UnreachableError("arm target", tuple(goal.position_m), "no route clear of the table and objects")
+        if not m.arm.reached(goal):
+            raise MotionError("move-arm", "the hand did not reach the target pose (blocked?)")
+
+    def set_gripper(self, open_: bool) -> None:
+        m = self.manipulator
+        if open_:
+            m.gripper.open()
+            m.held = None
+        else:
+            m.gripper.close()
+            m.held = m.gripper.held_body()
+
+    def execute_grasp(self, grasp: Grasp) -> GraspOutcome:
+        return execute_grasp(self.manipulator, grasp)
+
+    def place(self, target: PlaceTarget) -> PlaceOutcome:
+        return place(self.manipulator, target)
+
+    def make_safe(self) -> None:
+        """Open the gripper and stow the arm (along a clear route when there is one)."""
+        m = self.manipulator
+        m.gripper.open(steps=int(0.5 / self.world.time_step_s))
+        m.held = None
+        self.stow()
+
+    def stow(self) -> None:
+        """Bring the arm to its tucked pose: straight up out of the way first, then a clear route; when
+        none is clear (the hand boxed in), the arm is set there directly, as a last resort."""
+        m = self.manipulator
+        planner = m.arm.planner
+        planner.update(held=m.held, hand=m.arm.hand_pose())
+        hand = m.arm.hand_pose()
+        up = planner.line(m.arm.q(), Pose(hand.position_m + [0.0, 0.0, 0.08], hand.rotation), margin_m=0.0)
+        if up is not None and not planner.clears([m.arm.q(), np.array(STOW_Q)]):
+            m.arm.run_line(up, MOVE_SPEED_M_S)
+        route = planner.travel_path(m.arm.q(), np.array(STOW_Q), margin_m=0.01)
+        if route is not None:
+            m.arm.travel(route)
+        else:
+            from sim.fetch_model import ARM_JOINTS
+
+            self.world.set_joint_positions(dict(zip(ARM_JOINTS, STOW_Q)))
+
+    # ----- records -----
+    def ground_truth(self) -> dict:
+        """Every object's true pose and extent, and the table (plain data for run records)."""
+        return scene_summary(self.world)
+
+    def _stowed(self) -> bool:
+        return bool(np.abs(self.manipulator.arm.q() - np.array(STOW_Q)).max() < _STOWED_RAD)
