@@ -9,14 +9,21 @@ each of ``poses`` labelling poses (:func:`label_poses`, none of them a test pose
 2. candidates are taken in a seeded random order; each one the arm can reach is executed (pre-grasp,
    approach, close, lift, hold: :func:`sim.execution.execute_grasp`) from the same start state, which
    ``SimWorld.saved_state`` restores after every try, until ``per_look`` have been executed;
-3. the look (the environment cloud pc_e, the object's features) and every candidate (pose, metrics,
-   and its outcome: success, the stage it ended in, or 'unreachable' / 'untried') are written to the
-   label file in **one SQLite transaction**.
+3. then ``perturbed`` near misses are made, each from a sampler candidate drawn at random, moved by up
+   to 0.04 m across (closing axis), 0.03 m along the approach, 0.02 m along the hand axis, and turned
+   by up to 45 degrees about the approach (uniform draws, seeded), and each the arm can reach is
+   executed the same way. The antipodal
+   sampler's candidates nearly all hold in simulation; as agile_grasp trains on hand hypotheses that
+   fail its antipodal test too, these near misses show the classifier what a failing grasp image
+   looks like. Their metrics are computed as for the sampler's candidates;
+4. the look (the environment cloud pc_e, the object's features) and every candidate (pose, metrics,
+   where it came from, and its outcome: success, the stage it ended in, or 'unreachable' / 'untried')
+   are written to the label file in **one SQLite transaction**.
 
 The label file (default ``<workspace>/grasp_labels.sqlite``) is appended look by look as results
 arrive, so a crash or Ctrl-C loses at most the looks in flight, never half of one; a rerun with the
 same file skips every (object, pose) already there, so an interrupted run resumes. Settings that change
-what a label means (``per_look``, the camera image, segmenter, sampler, the seed) are kept in the
+what a label means (``per_look``, ``perturbed``, the camera image, segmenter, sampler, the seed) are kept in the
 file, and a rerun with other settings is refused. Work runs in ``jobs`` worker processes (each with its
 own world); only this process writes.
 
@@ -26,7 +33,9 @@ File format ``pbd.grasp-labels`` version 1 (read by :mod:`plugins.rank_agile.lab
 - ``looks``: ``id``, ``object``, ``role``, ``pose``, ``x_m``, ``y_m``, ``yaw_deg``, ``seed``,
   ``created_at``, ``n_candidates``, ``points`` (pc_e: a zlib-compressed ``.npy`` of float32 (M, 3),
   metres, base frame), ``features_json`` (the six object features), ``wall_s``;
-- ``candidates``: ``look_id``, ``candidate`` (index in the sampler's list), ``position_json`` (3),
+- ``candidates``: ``look_id``, ``candidate`` (index: the sampler's list, then the perturbed grasps),
+  ``origin`` ('sampler' or 'perturbed'), ``source`` (the sampler candidate a perturbed grasp was
+  made from, NULL for the sampler's own), ``position_json`` (3),
   ``rotation_json`` (3 x 3, columns approach, closing, hand axis), ``width_m``, ``metrics_json`` (5),
   ``tried`` (0/1: executed), ``success`` (0/1, NULL unless tried), ``stage``, ``message``, ``lift_m``,
   ``object_rotation_deg``.
@@ -40,7 +49,7 @@ import multiprocessing
 import sqlite3
 import time
 import zlib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Iterable
@@ -48,6 +57,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 from pbd.errors import PbdError
+from pbd.grasp import Grasp
 from pbd.preferences import workspace_dir
 
 LABELS_FORMAT = "pbd.grasp-labels"
@@ -56,7 +66,12 @@ LABELS_FILENAME = "grasp_labels.sqlite"
 """Default label file in the workspace (the ``agile`` trainer reads the same name)."""
 BUILTIN_PLUGINS = ("plugins.segment_oracle", "plugins.sample_antipodal")
 """The plugin modules a labelling rig loads: the look and the candidates do not depend on what else is installed."""
-DEFAULT_PER_LOOK = 16
+DEFAULT_PER_LOOK = 12
+DEFAULT_PERTURBED = 12
+PERTURB_ACROSS_M = 0.04
+PERTURB_APPROACH_M = 0.03
+PERTURB_HAND_AXIS_M = 0.02
+PERTURB_TURN_DEG = 45.0
 
 Progress = Callable[[str, int, int], None]
 
@@ -76,7 +91,9 @@ class LabelConfig:
     """Benchmark object names; empty: the trained objects of the ``paper`` set."""
     poses: int = 4
     per_look: int = DEFAULT_PER_LOOK
-    """Candidates executed per look (reachable ones; unreachable ones are recorded but not counted)."""
+    """Sampler candidates executed per look (reachable ones; unreachable ones are recorded but not counted)."""
+    perturbed: int = DEFAULT_PERTURBED
+    """Perturbed copies of sampler candidates made per look; the reachable ones are executed."""
     out: Path | None = None
     """The label file; None: ``<workspace>/grasp_labels.sqlite``."""
     workspace: Path | None = None
@@ -86,8 +103,9 @@ class LabelConfig:
 
     def settings(self) -> dict:
         """What must not change between runs writing one file."""
-        return {"per_look": self.per_look, "image_px": list(self.image_px), "segmenter": "oracle",
-                "sampler": "antipodal", "seed": self.seed, "poses": "label_poses-v1"}
+        return {"per_look": self.per_look, "perturbed": self.perturbed, "image_px": list(self.image_px),
+                "segmenter": "oracle", "sampler": "antipodal", "seed": self.seed, "poses": "label_poses-v1",
+                "perturbation": [PERTURB_ACROSS_M, PERTURB_APPROACH_M, PERTURB_HAND_AXIS_M, PERTURB_TURN_DEG]}
 
     def path(self) -> Path:
         return Path(self.out) if self.out is not None else workspace_dir(self.workspace) / LABELS_FILENAME
@@ -152,8 +170,8 @@ CREATE TABLE IF NOT EXISTS looks (
     features_json TEXT NOT NULL, wall_s REAL NOT NULL, UNIQUE (object, pose)
 );
 CREATE TABLE IF NOT EXISTS candidates (
-    look_id INTEGER NOT NULL REFERENCES looks(id), candidate INTEGER NOT NULL,
-    position_json TEXT NOT NULL, rotation_json TEXT NOT NULL, width_m REAL NOT NULL,
+    look_id INTEGER NOT NULL REFERENCES looks(id), candidate INTEGER NOT NULL, origin TEXT NOT NULL,
+    source INTEGER, position_json TEXT NOT NULL, rotation_json TEXT NOT NULL, width_m REAL NOT NULL,
     metrics_json TEXT NOT NULL, tried INTEGER NOT NULL, success INTEGER, stage TEXT NOT NULL,
     message TEXT NOT NULL, lift_m REAL, object_rotation_deg REAL, PRIMARY KEY (look_id, candidate)
 );
@@ -220,8 +238,8 @@ class LabelFile:
                  round(result["wall_s"], 3)))
             look_id = int(cur.lastrowid)
             db.executemany(
-                "INSERT INTO candidates VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                [(look_id, c["candidate"], json.dumps(c["position_m"]), json.dumps(c["rotation"]), c["width_m"],
+                "INSERT INTO candidates VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                [(look_id, c["candidate"], c["origin"], c["source"], json.dumps(c["position_m"]), json.dumps(c["rotation"]), c["width_m"],
                   json.dumps(c["metrics"]), int(c["tried"]), c["success"], c["stage"], c["message"], c["lift_m"],
                   c["object_rotation_deg"]) for c in look["candidates"]])
             db.execute("COMMIT")
@@ -255,26 +273,41 @@ def _r(value: float, digits: int = 6) -> float:
     return round(float(value), digits)
 
 
-def label_look(rig, object_name: str, pose: LabelPose, seed: int, per_look: int) -> dict | None:
-    """Place, look, and try up to ``per_look`` reachable candidates; None when nothing was segmented."""
-    rig.place(object_name, pose)
-    look = rig.look(seed)
-    if look is None:
-        return None
+def perturb(grasp: Grasp, rng: np.random.Generator) -> Grasp:
+    """A near miss of ``grasp``: moved and turned about its approach by uniform draws (module docstring)."""
+    across, along, up = rng.uniform(-1.0, 1.0, 3) * (PERTURB_ACROSS_M, PERTURB_APPROACH_M, PERTURB_HAND_AXIS_M)
+    turn = np.radians(rng.uniform(-PERTURB_TURN_DEG, PERTURB_TURN_DEG))
+    rotation = np.asarray(grasp.rotation, dtype=np.float64)
+    c, s = np.cos(turn), np.sin(turn)
+    about_approach = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    position = np.asarray(grasp.position_m, dtype=np.float64) + rotation @ np.array([along, across, up])
+    return Grasp(position, rotation @ about_approach, grasp.width_m)
+
+
+def with_perturbed(look, count: int, rng: np.random.Generator):
+    """The look with ``count`` perturbed grasps appended to its candidates (and their metrics), and the
+    sampler candidate each was made from."""
+    from pbd import metrics as grasp_metrics
+    from sim.grasp_trial import Look
+
+    n = len(look.candidates)
+    if n == 0 or count == 0:
+        return look, []
+    sources = [int(i) for i in rng.integers(0, n, count)]
+    extra = [perturb(look.candidates[i], rng) for i in sources]
     context = look.context
-    order = np.random.default_rng(seed).permutation(len(look.candidates))
-    rows: dict[int, dict] = {}
+    m = grasp_metrics.grasp_metrics(extra, context.env_points_m, look.segment.points_m)
+    context = replace(context, candidates=list(context.candidates) + extra, metrics=np.vstack([context.metrics, m]))
+    return Look(look.segment, context, dict(look.feasible)), sources
+
+
+def _try_in_turn(rig, look, indices, budget: int, seed: int, rows: dict) -> None:
+    """Execute the reachable candidates of ``indices`` in turn until ``budget`` have run; fill their rows."""
     executed = 0
-    for index in (int(i) for i in order):
-        grasp = look.candidates[index]
-        row = {"candidate": index, "position_m": [_r(v) for v in grasp.position_m],
-               "rotation": [[_r(v) for v in r] for r in np.asarray(grasp.rotation)],
-               "width_m": _r(grasp.width_m), "metrics": [_r(v) for v in context.metrics[index]],
-               "tried": False, "success": None, "stage": "untried", "message": "", "lift_m": None,
-               "object_rotation_deg": None}
-        rows[index] = row
-        if executed >= per_look:
-            continue
+    for index in indices:
+        if executed >= budget:
+            return
+        row = rows[index]
         if not rig.reachable(look, index, seed):
             row.update(stage="unreachable", message="no arm plan to the pre-grasp, approach and lift")
             continue
@@ -282,6 +315,32 @@ def label_look(rig, object_name: str, pose: LabelPose, seed: int, per_look: int)
         executed += 1
         row.update(tried=True, success=int(outcome.success), stage=outcome.stage, message=outcome.message,
                    lift_m=_r(outcome.lift_m, 4), object_rotation_deg=_r(rotation_deg, 3))
+
+
+def label_look(rig, object_name: str, pose: LabelPose, seed: int, per_look: int, perturbed: int = 0) -> dict | None:
+    """Place, look, try up to ``per_look`` reachable sampler candidates, then ``perturbed`` perturbed
+    ones; None when nothing was segmented."""
+    rig.place(object_name, pose)
+    look = rig.look(seed)
+    if look is None:
+        return None
+    rng = np.random.default_rng(seed)
+    n = len(look.candidates)
+    order = [int(i) for i in rng.permutation(n)]
+    look, sources = with_perturbed(look, perturbed, rng)
+    context = look.context
+    rows: dict[int, dict] = {}
+    for index, grasp in enumerate(look.candidates):
+        rows[index] = {
+            "candidate": index, "origin": "sampler" if index < n else "perturbed",
+            "source": None if index < n else sources[index - n],
+            "position_m": [_r(v) for v in grasp.position_m],
+            "rotation": [[_r(v) for v in r] for r in np.asarray(grasp.rotation)],
+            "width_m": _r(grasp.width_m), "metrics": [_r(v) for v in context.metrics[index]],
+            "tried": False, "success": None, "stage": "untried", "message": "", "lift_m": None,
+            "object_rotation_deg": None}
+    _try_in_turn(rig, look, order, per_look, seed, rows)
+    _try_in_turn(rig, look, list(range(n, n + len(sources))), perturbed, seed, rows)
     return {"points_m": np.asarray(context.env_points_m, dtype=np.float32),
             "features": [_r(v) for v in context.object_features],
             "candidates": [rows[i] for i in sorted(rows)]}
@@ -289,7 +348,7 @@ def label_look(rig, object_name: str, pose: LabelPose, seed: int, per_look: int)
 
 def _label(task: dict) -> dict:
     started = time.perf_counter()
-    look = label_look(_WORKER["rig"], task["object"], task["pose"], task["seed"], task["per_look"])
+    look = label_look(_WORKER["rig"], task["object"], task["pose"], task["seed"], task["per_look"], task["perturbed"])
     return {"task": task, "look": look, "wall_s": time.perf_counter() - started}
 
 
@@ -318,7 +377,7 @@ class LabelSummary:
     empty: list[str] = field(default_factory=list)
     """(object, pose) descriptions where nothing was segmented: no look written."""
     by_object: dict[str, dict[str, int]] = field(default_factory=dict)
-    """Object -> {'looks', 'candidates', 'tried', 'succeeded'} over the whole file."""
+    """Object -> counts over the whole file (:func:`tally`)."""
     wall_s: float = 0.0
 
     def as_dict(self) -> dict:
@@ -326,16 +385,22 @@ class LabelSummary:
 
 
 def tally(path: Path) -> dict[str, dict[str, int]]:
-    """Per object: looks, candidates, candidates tried and tried candidates that succeeded."""
+    """Per object: looks, candidates, and per origin ('sampler', 'perturbed') how many were tried and
+    succeeded (keys ``sampler_tried``, ``sampler_succeeded``, ``perturbed_tried``, ``perturbed_succeeded``)."""
     db = sqlite3.connect(path)
     try:
-        rows = db.execute(
-            "SELECT l.object, COUNT(DISTINCT l.id), COUNT(c.candidate), COALESCE(SUM(c.tried), 0), "
-            "COALESCE(SUM(c.success), 0) FROM looks l LEFT JOIN candidates c ON c.look_id = l.id "
-            "GROUP BY l.object ORDER BY l.object").fetchall()
+        looks = db.execute("SELECT l.object, COUNT(DISTINCT l.id), COUNT(c.candidate) FROM looks l "
+                           "LEFT JOIN candidates c ON c.look_id = l.id GROUP BY l.object ORDER BY l.object").fetchall()
+        tried = db.execute("SELECT l.object, c.origin, SUM(c.tried), COALESCE(SUM(c.success), 0) FROM looks l "
+                           "JOIN candidates c ON c.look_id = l.id GROUP BY l.object, c.origin").fetchall()
     finally:
         db.close()
-    return {o: {"looks": a, "candidates": b, "tried": t, "succeeded": s} for o, a, b, t, s in rows}
+    out = {o: {"looks": a, "candidates": b, "sampler_tried": 0, "sampler_succeeded": 0, "perturbed_tried": 0,
+               "perturbed_succeeded": 0} for o, a, b in looks}
+    for name, origin, n_tried, n_ok in tried:
+        out[name][f"{origin}_tried"] = int(n_tried)
+        out[name][f"{origin}_succeeded"] = int(n_ok)
+    return out
 
 
 def run(config: LabelConfig, progress: Progress = lambda phase, done, total: None,
@@ -344,8 +409,8 @@ def run(config: LabelConfig, progress: Progress = lambda phase, done, total: Non
     from sim.grasp_trial import stable_seed
     from sim.objects import OBJECTS
 
-    if config.poses < 1 or config.jobs < 1 or config.per_look < 1:
-        raise LabelError("--poses, --per-look and --jobs must be at least 1")
+    if config.poses < 1 or config.jobs < 1 or config.per_look < 1 or config.perturbed < 0:
+        raise LabelError("--poses, --per-look and --jobs must be at least 1, --perturbed at least 0")
     objects = resolve_objects(config.objects)
     path = config.path()
     store = LabelFile(path, config.settings())
@@ -359,6 +424,7 @@ def run(config: LabelConfig, progress: Progress = lambda phase, done, total: Non
                 summary.looks_skipped += 1
                 continue
             tasks.append({"object": name, "role": role, "pose": pose, "per_look": config.per_look,
+                          "perturbed": config.perturbed,
                           "seed": stable_seed(config.seed, "label", name, pose.index)})
     total = len(tasks) + summary.looks_skipped
     if summary.looks_skipped:
@@ -373,9 +439,13 @@ def run(config: LabelConfig, progress: Progress = lambda phase, done, total: Non
         else:
             store.add(result)
             summary.looks_run += 1
-            tried = [c for c in result["look"]["candidates"] if c["tried"]]
-            log(f"{task['object']} pose {task['pose'].index}: {sum(c['success'] for c in tried)}/{len(tried)} "
-                f"succeeded ({len(result['look']['candidates'])} candidates, {result['wall_s']:.0f} s)")
+            counts = {}
+            for origin in ("sampler", "perturbed"):
+                tried = [c for c in result["look"]["candidates"] if c["tried"] and c["origin"] == origin]
+                counts[origin] = f"{sum(c['success'] for c in tried)}/{len(tried)}"
+            log(f"{task['object']} pose {task['pose'].index}: succeeded {counts['sampler']} sampler candidates, "
+                f"{counts['perturbed']} perturbed ({len(result['look']['candidates'])} candidates, "
+                f"{result['wall_s']:.0f} s)")
         progress("looks", summary.looks_skipped + k, total)
     summary.wall_s = time.perf_counter() - started
     summary.by_object = tally(path)

@@ -37,8 +37,11 @@ def pbd_add_commands(commands, bench):
                    help="benchmark objects, or one object set (its trained members); default: the trained "
                         "objects of the paper set")
     p.add_argument("--poses", type=int, default=4, help="labelling poses per object (default: 4)")
-    p.add_argument("--per-look", type=int, default=16, dest="per_look",
-                   help="reachable candidates executed per look (default: 16)")
+    p.add_argument("--per-look", type=int, default=12, dest="per_look",
+                   help="reachable sampler candidates executed per look (default: 12)")
+    p.add_argument("--perturbed", type=int, default=12,
+                   help="perturbed copies of sampler candidates (near misses) made per look, each tried when "
+                        "reachable (default: 12)")
     p.add_argument("--out", type=Path, default=None, metavar="FILE",
                    help="label file (default: WORKSPACE/grasp_labels.sqlite)")
     p.add_argument("--workspace", type=Path, default=None, metavar="DIR",
@@ -56,7 +59,8 @@ def config_from_args(args: argparse.Namespace):
         width, height = (int(v) for v in args.image.lower().split("x"))
     except ValueError:
         raise LabelError(f"--image must be WIDTHxHEIGHT, e.g. 320x240, got {args.image!r}") from None
-    return LabelConfig(objects=tuple(args.objects), poses=args.poses, per_look=args.per_look, out=args.out,
+    return LabelConfig(objects=tuple(args.objects), poses=args.poses, per_look=args.per_look,
+                       perturbed=args.perturbed, out=args.out,
                        workspace=args.workspace, jobs=args.jobs, seed=args.seed, image_px=(width, height))
 
 
@@ -80,16 +84,22 @@ def main(args: argparse.Namespace) -> int:
 
         summary = grasp_labels.run(config, progress=progress, log=lambda message: bar.console.print(message))
     table = Table(title=f"grasp labels in {summary.path}")
-    for column in ("object", "looks", "candidates", "tried", "succeeded", "success rate"):
+    for column in ("object", "looks", "candidates", "sampler: succeeded / tried", "perturbed: succeeded / tried"):
         table.add_column(column, justify="left" if column == "object" else "right")
-    totals = {"looks": 0, "candidates": 0, "tried": 0, "succeeded": 0}
+    totals: dict[str, int] = {}
+
+    def cell(counts, origin: str) -> str:
+        ok, tried = counts[f"{origin}_succeeded"], counts[f"{origin}_tried"]
+        return f"{ok} / {tried}" + (f" ({ok / tried:.2f})" if tried else "")
+
     for name, counts in summary.by_object.items():
-        for key in totals:
-            totals[key] += counts[key]
-        rate = f"{counts['succeeded'] / counts['tried']:.2f}" if counts["tried"] else "-"
-        table.add_row(name, *(str(counts[k]) for k in totals), rate)
-    rate = f"{totals['succeeded'] / totals['tried']:.2f}" if totals["tried"] else "-"
-    table.add_row("all", *(str(totals[k]) for k in totals), rate)
+        for key, value in counts.items():
+            totals[key] = totals.get(key, 0) + value
+        table.add_row(name, str(counts["looks"]), str(counts["candidates"]), cell(counts, "sampler"),
+                      cell(counts, "perturbed"))
+    if totals:
+        table.add_row("all", str(totals["looks"]), str(totals["candidates"]), cell(totals, "sampler"),
+                      cell(totals, "perturbed"))
     console.print(table)
     console.print(f"{summary.looks_run} looks labelled in {summary.wall_s:.0f} s, {summary.looks_skipped} already there"
                   + (f"; nothing segmented for {len(summary.empty)}" if summary.empty else ""))

@@ -3,8 +3,9 @@
 The file is a SQLite database; its writer, :mod:`sim.grasp_labels`, documents the tables. This module
 reads it with the standard library only (plugins do not import the simulator), and turns it into the
 classifier's training set: one row per *tried* candidate (executed in simulation), its features
-computed from the look's environment cloud exactly as the ranker computes them at run time.
-Candidates the arm could not reach, and those left untried, carry no label and are left out.
+computed from the look's environment cloud exactly as the ranker computes them at run time, with
+where it came from (the sampler, or a perturbed copy of a sampler candidate). Candidates the arm
+could not reach, and those left untried, carry no label and are left out.
 """
 
 from __future__ import annotations
@@ -48,6 +49,8 @@ class LabelledGrasps:
     """(N,) object name of each row."""
     metrics: np.ndarray
     """(N, 5) the candidates' metrics m1..m5 (for the pointwise comparison)."""
+    origins: np.ndarray
+    """(N,) 'sampler' (a candidate the sampler proposed) or 'perturbed' (a near miss made from one)."""
     path: Path
     meta: dict
 
@@ -82,7 +85,7 @@ def read_labels(path: str | os.PathLike, spec: FeatureSpec = DEFAULT_FEATURES,
     db, meta = _open(path)
     try:
         looks = db.execute("SELECT id, object, points FROM looks ORDER BY id").fetchall()
-        rows = db.execute("SELECT look_id, position_json, rotation_json, metrics_json, success FROM candidates "
+        rows = db.execute("SELECT look_id, position_json, rotation_json, metrics_json, success, origin FROM candidates "
                           "WHERE tried = 1 ORDER BY look_id, candidate").fetchall()
     except sqlite3.DatabaseError as exc:
         raise ModelError(str(path), f"is not a readable grasp-label file ({exc})") from exc
@@ -91,7 +94,7 @@ def read_labels(path: str | os.PathLike, spec: FeatureSpec = DEFAULT_FEATURES,
     by_look: dict[int, list] = {}
     for row in rows:
         by_look.setdefault(int(row[0]), []).append(row)
-    X, y, look_ids, objects, metrics = [], [], [], [], []
+    X, y, look_ids, objects, metrics, origins = [], [], [], [], [], []
     for k, (look_id, name, blob) in enumerate(looks):
         progress("computing grasp images and HOG features", k, len(looks))
         tried = by_look.get(int(look_id), [])
@@ -104,9 +107,10 @@ def read_labels(path: str | os.PathLike, spec: FeatureSpec = DEFAULT_FEATURES,
         look_ids.extend([int(look_id)] * len(tried))
         objects.extend([name] * len(tried))
         metrics.extend(json.loads(r[3]) for r in tried)
+        origins.extend(r[5] for r in tried)
     progress("computing grasp images and HOG features", len(looks), len(looks))
     n_features = spec.n_features
     return LabelledGrasps(
         np.concatenate(X) if X else np.zeros((0, n_features)), np.asarray(y, dtype=np.int64),
         np.asarray(look_ids, dtype=np.int64), np.asarray(objects, dtype=object),
-        np.asarray(metrics, dtype=np.float64).reshape(-1, 5), path, meta)
+        np.asarray(metrics, dtype=np.float64).reshape(-1, 5), np.asarray(origins, dtype=object), path, meta)

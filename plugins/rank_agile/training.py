@@ -6,9 +6,11 @@ look is never split between training and test folds. Reported:
 
 - accuracy (held-out rows classified correctly at decision 0) beside the majority-class rate, and the
   balanced accuracy (mean of the success and failure recalls), overall and per object;
-- what matters to a ranker: in every held-out look, the outcome of the tried candidate the SVM scores
-  highest, against the look's mean success rate (a random pick among the tried candidates) and the
-  outcome of the pointwise ranker's pick among them.
+- the same on the sampler's own candidates only (what a ranker sees at run time; the perturbed near
+  misses of the label file are easier to tell apart);
+- what matters to a ranker: in every held-out look, the outcome of the tried *sampler* candidate the
+  SVM scores highest, against the look's mean success rate over those (a random pick) and the outcome
+  of the pointwise ranker's pick among them.
 
 The held-out decision values also fit Platt's sigmoid (:func:`plugins.rank_agile.svm.fit_platt`) for
 the final model, which is fitted on every row. With ``folds`` below 2 no accuracy is reported and the
@@ -57,6 +59,11 @@ class CrossValidation:
     pointwise_pick_success: float = float("nan")
     """Share of held-out looks whose pointwise-best tried candidate succeeded."""
     looks: int = 0
+    """Held-out looks with tried sampler candidates (the picks' denominator)."""
+    sampler_accuracy: float = float("nan")
+    """Accuracy on the sampler's own candidates only."""
+    sampler_majority_rate: float = float("nan")
+    sampler_balanced_accuracy: float = float("nan")
 
 
 def _folds(data: LabelledGrasps, k: int, seed: int):
@@ -84,12 +91,24 @@ def pick_success(data: LabelledGrasps, decision: np.ndarray) -> tuple[float, flo
     """(top-scored pick, random pick, pointwise pick) success rates over looks, and the number of looks."""
     cost = pointwise_costs(data.metrics)
     top, rand, point = [], [], []
-    for look in np.unique(data.looks):
-        rows = np.flatnonzero(data.looks == look)
+    sampler = data.origins == "sampler"
+    for look in np.unique(data.looks[sampler]):
+        rows = np.flatnonzero((data.looks == look) & sampler)
         top.append(data.y[rows[np.lexsort((rows, cost[rows], -decision[rows]))[0]]])
         rand.append(data.y[rows].mean())
         point.append(data.y[rows[np.lexsort((rows, cost[rows]))[0]]])
+    if not top:
+        return float("nan"), float("nan"), float("nan"), 0
     return float(np.mean(top)), float(np.mean(rand)), float(np.mean(point)), len(top)
+
+
+def _scores(hit: np.ndarray, truth: np.ndarray) -> tuple[float, float, float]:
+    """(accuracy, majority-class rate, balanced accuracy) of predictions ``hit`` right or wrong."""
+    if len(hit) == 0:
+        return float("nan"), float("nan"), float("nan")
+    recalls = [float(hit[truth].mean()) if truth.any() else float("nan"),
+               float(hit[~truth].mean()) if (~truth).any() else float("nan")]
+    return float(hit.mean()), float(max(truth.mean(), 1.0 - truth.mean())), float(np.nanmean(recalls))
 
 
 def cross_validate(data: LabelledGrasps, folds: int = DEFAULT_FOLDS, seed: int = 0,
@@ -100,15 +119,16 @@ def cross_validate(data: LabelledGrasps, folds: int = DEFAULT_FOLDS, seed: int =
     predicted = decision > 0
     truth = data.y == 1
     hit = predicted == truth
-    recalls = [float(hit[truth].mean()), float(hit[~truth].mean())]
+    accuracy, majority, balanced = _scores(hit, truth)
+    sampler = data.origins == "sampler"
+    s_accuracy, s_majority, s_balanced = _scores(hit[sampler], truth[sampler])
     per_object = {}
     for name in sorted(set(data.objects.tolist())):
         rows = data.objects == name
         per_object[name] = (int(hit[rows].sum()), int(rows.sum()))
     top, rand, point, looks = pick_success(data, decision)
-    majority = max(truth.mean(), 1.0 - truth.mean())
-    cv = CrossValidation(k, float(hit.mean()), float(np.mean(recalls)), float(majority), accuracies, per_object,
-                         top, rand, point, looks)
+    cv = CrossValidation(k, accuracy, balanced, majority, accuracies, per_object, top, rand, point, looks,
+                         s_accuracy, s_majority, s_balanced)
     return cv, decision
 
 
@@ -146,6 +166,8 @@ class TrainingReport:
             (f"cross-validated accuracy ({cv.folds}-fold by look)",
              f"{cv.accuracy:.3f} (fold sd {float(np.std(cv.fold_accuracies)):.3f}; majority class {cv.majority_rate:.3f})"),
             ("balanced accuracy", f"{cv.balanced_accuracy:.3f}"),
+            ("  on the sampler's candidates only", f"{cv.sampler_accuracy:.3f} (majority class "
+             f"{cv.sampler_majority_rate:.3f}, balanced {cv.sampler_balanced_accuracy:.3f})"),
             (f"held-out looks: success of the top-scored pick ({cv.looks} looks)", f"{cv.top_pick_success:.3f}"),
             ("  a random pick / the pointwise pick among the same", f"{cv.random_pick_success:.3f} / "
              f"{cv.pointwise_pick_success:.3f}"),
@@ -176,6 +198,7 @@ def train_from_labels(labels_path: Path, model_path: Path, folds: int = DEFAULT_
     data = read_labels(labels_path, progress=progress)
     feature_s = time.perf_counter() - t0
     successes = int(data.y.sum())
+    n_sampler = int((data.origins == "sampler").sum())
     if len(data.y) == 0 or successes in (0, len(data.y)):
         raise ModelError(str(model_path), f"cannot train: {labels_path} holds {len(data.y)} tried candidates, "
                          f"{successes} of them successes; both outcomes are needed (`pbd ranker label`)")
@@ -194,13 +217,17 @@ def train_from_labels(labels_path: Path, model_path: Path, folds: int = DEFAULT_
     objects = sorted(set(data.objects.tolist()))
     header = make_header(
         labels_file=str(labels_path), labels_sha256=_sha256(labels_path), labels_settings=data.meta.get("settings"),
-        n_rows=len(data.y), n_successes=successes, n_looks=data.n_looks, objects=objects,
+        n_rows=len(data.y), n_successes=successes, n_sampler_rows=n_sampler,
+        n_sampler_successes=int(data.y[data.origins == "sampler"].sum()), n_looks=data.n_looks, objects=objects,
         svm={"kernel": "poly", "degree": svm_module.DEGREE, "C": svm_module.C, "coef0": svm_module.COEF0,
              "gamma": model.gamma, "class_weight": svm_module.CLASS_WEIGHT,
              "support_vectors": len(model.support_vectors), "platt_a": platt[0], "platt_b": platt[1]},
         seed=seed, sklearn_version=sklearn.__version__,
         cv=None if cv is None else {"folds": cv.folds, "accuracy": cv.accuracy,
                                     "balanced_accuracy": cv.balanced_accuracy, "majority_rate": cv.majority_rate,
+                                    "sampler_accuracy": cv.sampler_accuracy,
+                                    "sampler_majority_rate": cv.sampler_majority_rate,
+                                    "sampler_balanced_accuracy": cv.sampler_balanced_accuracy,
                                     "top_pick_success": cv.top_pick_success,
                                     "random_pick_success": cv.random_pick_success,
                                     "pointwise_pick_success": cv.pointwise_pick_success})
