@@ -307,13 +307,14 @@ def markdown_report(results: list[SceneResult], groups: list[GroupResult], comma
             "",
             "## All scores per category",
             "",
-            "| segmenter | category | scenes | objects | P | R | F | F >= 0.75 | F_os | F_us | median s | max s |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|",
+            "| segmenter | category | scenes | objects | P | R | F | F >= 0.75 | F_os | F_us "
+            "| median s | max s | median CPU s |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for g in groups:
             row = g.scores.as_row()
             cells = [str(g.scores.scenes), str(g.scores.objects)] + [_fmt(row[c]) for c in SCORE_COLUMNS]
-            cells += [f"{g.median_s:.3f}", f"{g.max_s:.3f}"]
+            cells += [f"{g.median_s:.3f}", f"{g.max_s:.3f}", f"{g.median_cpu_s:.3f}"]
             lines.append(f"| {g.segmenter} | {g.group} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -355,7 +356,7 @@ def plot_f_by_category(groups: list[GroupResult], path: Path) -> None:
     categories = list(dict.fromkeys(g.group for g in groups))
     x = np.arange(len(categories))
     width = 0.8 / max(len(names), 1)
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.3 * len(categories) + 2), 4.0), dpi=120)
+    fig, ax = plt.subplots(figsize=(max(7.5, 1.3 * len(categories) + 3.5), 4.0), dpi=120)
     for i, name in enumerate(names):
         by_group = {g.group: g.scores.f for g in groups if g.segmenter == name}
         values = [by_group.get(c, np.nan) for c in categories]
@@ -369,7 +370,7 @@ def plot_f_by_category(groups: list[GroupResult], path: Path) -> None:
     ax.set_ylabel("Overlap F")
     ax.set_title("Segmentation: Overlap F per category")
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(loc="lower left", fontsize="small")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -18,14 +18,21 @@ docs/segmentation.md describes the method, its deviations from the paper and the
 
 from __future__ import annotations
 
+import os
+
 from pbd.plugins import hookimpl
 from plugins.segment_richtsfeld.segmenter import RichtsfeldSegmenter
+from plugins.segment_richtsfeld.svm_model import DEFAULT_MODEL_PATH
+
+MODEL_ENV_VAR = "PBD_RICHTSFELD_MODEL"
+"""A model file to use instead of the shipped default (one made by ``pbd segmenter train``)."""
 
 
 @hookimpl
 def pbd_segmenters():
-    """The segmenter with the default model shipped in this package (read on first use)."""
-    return [RichtsfeldSegmenter()]
+    """The segmenter with the model named by ``$PBD_RICHTSFELD_MODEL``, else the default model
+    shipped in this package (read on first use)."""
+    return [RichtsfeldSegmenter(os.environ.get(MODEL_ENV_VAR) or DEFAULT_MODEL_PATH)]
 
 
 @hookimpl

@@ -228,6 +228,13 @@ def test_train_command_with_a_missing_dataset_names_the_path(tmp_path):
         args.func(args)
 
 
+def test_model_file_can_be_chosen_by_environment_variable(monkeypatch, tmp_path):
+    monkeypatch.setenv(richtsfeld.MODEL_ENV_VAR, str(tmp_path / "mine.joblib"))
+    (seg,) = richtsfeld.pbd_segmenters()
+    with pytest.raises(ModelError, match="mine.joblib: file not found"):
+        seg.segment(scene("one box"))
+
+
 def test_plugin_registers_the_segmenter_and_the_train_command():
     registry = PluginRegistry(make_manager([richtsfeld], load_entry_points=False))
     assert registry.names("segmenter") == ["richtsfeld"]
@@ -256,6 +263,20 @@ SIM_LAYOUTS = {
     "cartons touching, turned": [
         ("carton", (0.70, -0.05), 0.0, (0.8, 0.2, 0.2), None),
         ("carton", (0.71, 0.05), 0.5, (0.2, 0.3, 0.8), None),
+    ],
+}
+
+
+SIM_FLUSH_LAYOUTS = {
+    # known limitation (docs/segmentation.md): flush, coplanar faces form one smooth surface
+    "cartons side by side, flush": [
+        ("carton", (0.70, 0.0), 0.0, (0.8, 0.2, 0.2), (0.06, 0.09, 0.15)),
+        ("carton", (0.70, 0.0905), 0.0, (0.2, 0.3, 0.8), (0.06, 0.09, 0.12)),
+    ],
+    "two boxes and a can in a row": [
+        ("box", (0.68, -0.06), 0.0, (0.8, 0.2, 0.2), None),
+        ("box", (0.68, -0.01), 0.0, (0.8, 0.8, 0.2), None),
+        ("can", (0.68, 0.0431), 0.0, (0.2, 0.3, 0.8), None),
     ],
 }
 
