@@ -102,8 +102,8 @@ def appearance(grid: Grid, labels: np.ndarray, n: int) -> Appearance:
     ub = np.clip(((u + 112.0) / 224.0 * _UV_BINS).astype(int), 0, _UV_BINS - 1)
     vb = np.clip(((v + 158.0) / 316.0 * _UV_BINS).astype(int), 0, _UV_BINS - 1)
     yb = np.clip((y / 256.0 * _Y_BINS).astype(int), 0, _Y_BINS - 1)
-    hist_uv = np.bincount(lab * _UV_BINS**2 + ub * _UV_BINS + vb, minlength=n * _UV_BINS**2).reshape(n, -1)
-    hist_y = np.bincount(lab * _Y_BINS + yb, minlength=n * _Y_BINS).reshape(n, -1)
+    hist_uv = np.bincount(lab * _UV_BINS**2 + ub * _UV_BINS + vb, minlength=n * _UV_BINS**2).reshape(n, _UV_BINS**2)
+    hist_y = np.bincount(lab * _Y_BINS + yb, minlength=n * _Y_BINS).reshape(n, _Y_BINS)
     size = np.bincount(lab, minlength=n).astype(np.float64)
     hist_uv = hist_uv / np.maximum(size, 1)[:, None]
     hist_y = hist_y / np.maximum(size, 1)[:, None]
@@ -176,6 +176,13 @@ def appearance_features(app: Appearance, i: np.ndarray, j: np.ndarray) -> np.nda
 def compute(grid: Grid, labels: np.ndarray, patches: Patches, candidates: np.ndarray) -> Relations:
     """Structural and assembly relations between the ``candidates`` patches of the filled ``labels``."""
     n = patches.count
+    if len(candidates) < 2:
+        return Relations(
+            np.zeros((0, 2), dtype=np.int64),
+            np.zeros((0, len(STRUCTURAL_FEATURES))),
+            np.zeros((0, 2), dtype=np.int64),
+            np.zeros((0, len(ASSEMBLY_FEATURES))),
+        )
     use = np.zeros(n + 1, dtype=bool)
     use[candidates] = True
     lab = np.where(use[np.where(labels >= 0, labels, n)], labels, -1)

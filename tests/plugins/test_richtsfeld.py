@@ -85,6 +85,27 @@ def test_synthetic_scenes_give_one_segment_per_object(segmenter, name):
     assert scores.f > 0.95, f"{name}: expected Overlap F > 0.95, got {scores.f:.3f}"
 
 
+EMPTY_CLOUDS = {
+    # no valid point at all
+    "all NaN": PointCloud(np.full((480, 640, 3), np.nan, np.float32), np.zeros((480, 640, 3), np.uint8)),
+    # no point at all, unorganised
+    "no points": PointCloud(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8)),
+    # a few random points in a 9x7 image: no surface to speak of
+    "tiny": PointCloud(np.random.default_rng(0).uniform(0, 1, (9, 7, 3)).astype(np.float32), np.zeros((9, 7, 3), np.uint8)),
+}
+
+
+@pytest.mark.parametrize("name", list(EMPTY_CLOUDS))
+def test_clouds_without_objects_give_no_segments(segmenter, name):
+    result = segmenter.segment(EMPTY_CLOUDS[name])
+    assert result.segments == [], f"{name}: expected no segments"
+
+
+def test_table_alone_gives_its_plane_and_no_objects(segmenter):
+    result = segmenter.segment(synthetic_tabletop_cloud([], noise_m=0.002, seed=1))
+    assert result.segments == [] and result.table_plane is not None
+
+
 def test_table_is_not_an_object_and_its_plane_is_reported(segmenter):
     cloud = scene("one box")
     result = segmenter.segment(cloud)
