@@ -222,14 +222,18 @@ class LabelFile:
         with self._connect() as db:
             return {(o, int(p)) for o, p in db.execute("SELECT object, pose FROM looks")}
 
-    def add(self, result: dict) -> int:
-        """Write one look and all its candidates in one transaction; the look's id."""
+    def add(self, result: dict) -> int | None:
+        """Write one look and all its candidates in one transaction; the look's id, or None when another
+        run writing the same file has labelled that (object, pose) meanwhile."""
         task, look = result["task"], result["look"]
         pose: LabelPose = task["pose"]
         now = datetime.now(timezone.utc).isoformat(timespec="seconds")
         db = self._connect()
         try:
             db.execute("BEGIN IMMEDIATE")
+            if db.execute("SELECT 1 FROM looks WHERE object = ? AND pose = ?", (task["object"], pose.index)).fetchone():
+                db.execute("ROLLBACK")
+                return None
             cur = db.execute(
                 "INSERT INTO looks (object, role, pose, x_m, y_m, yaw_deg, seed, created_at, n_candidates, points, "
                 "features_json, wall_s) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
@@ -417,9 +421,9 @@ def run(config: LabelConfig, progress: Progress = lambda phase, done, total: Non
     done = store.done()
     summary = LabelSummary(path)
     tasks = []
-    for name in objects:
-        role = OBJECTS[name].role if name in OBJECTS else "catalog"
-        for pose in label_poses(config.poses):
+    for pose in label_poses(config.poses):  # pose by pose, so a run stopped early has every object alike
+        for name in objects:
+            role = OBJECTS[name].role if name in OBJECTS else "catalog"
             if (name, pose.index) in done:
                 summary.looks_skipped += 1
                 continue
@@ -436,8 +440,9 @@ def run(config: LabelConfig, progress: Progress = lambda phase, done, total: Non
         if result["look"] is None:
             summary.empty.append(f"{task['object']} at pose {task['pose'].index}")
             log(f"{task['object']} at pose {task['pose'].index}: nothing segmented, no look written")
+        elif store.add(result) is None:
+            log(f"{task['object']} at pose {task['pose'].index}: already labelled by another run; kept that one")
         else:
-            store.add(result)
             summary.looks_run += 1
             counts = {}
             for origin in ("sampler", "perturbed"):

@@ -11,8 +11,10 @@ between the finger pads) a point p of the environment cloud has hand coordinates
 
 The points in it are projected along z onto an image of ``rows x cols`` pixels: row 0 is the far
 (fingertip) edge, rows run towards the palm; column 0 is the -y edge. A pixel is 1 when at least one
-point falls in it. All candidates are done in one pass: a k-d tree finds each grasp's nearby points,
-then one vectorised transform bins them all.
+point falls in it. A surface seen face-on has about as many points as pixels, so it comes out
+speckled; a morphological closing (``close_px``: dilation then erosion by a square of 2 * close_px + 1
+pixels, the border not eroding) fills such holes and keeps thin outlines thin. All candidates are done
+in one pass: a k-d tree finds each grasp's nearby points, then one vectorised transform bins them all.
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ class ImageSpec:
     """Pixels along the depth (0.0025 m each by default)."""
     cols: int = 40
     """Pixels across (0.0025 m each by default)."""
+    close_px: int = 1
+    """Radius of the closing that fills speckle (0: none)."""
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -85,7 +89,26 @@ def grasp_images(points_m: np.ndarray, positions_m: np.ndarray, rotations: np.nd
     inside = (row >= 0) & (row < spec.rows) & (col >= 0) & (col < spec.cols) & (np.abs(z) <= spec.height_m / 2)
     flat = images.reshape(-1)
     flat[(grasp_ix[inside] * spec.rows + row[inside]) * spec.cols + col[inside]] = True
-    return images
+    return close_images(images, spec.close_px)
+
+
+def _filter(images: np.ndarray, radius: int, dilate: bool) -> np.ndarray:
+    """Square dilation (any pixel within ``radius``) or erosion (all of them) of (n, rows, cols) bool images."""
+    n, rows, cols = images.shape
+    padded = np.pad(images, ((0, 0), (radius, radius), (radius, radius)), constant_values=not dilate)
+    out = np.zeros_like(images) if dilate else np.ones_like(images)
+    for dr in range(2 * radius + 1):
+        for dc in range(2 * radius + 1):
+            window = padded[:, dr : dr + rows, dc : dc + cols]
+            out = (out | window) if dilate else (out & window)
+    return out
+
+
+def close_images(images: np.ndarray, radius: int) -> np.ndarray:
+    """Morphological closing of bool images: holes narrower than 2 * radius + 1 pixels are filled."""
+    if radius <= 0:
+        return images
+    return _filter(_filter(images, radius, dilate=True), radius, dilate=False)
 
 
 def grasp_arrays(candidates) -> tuple[np.ndarray, np.ndarray]:

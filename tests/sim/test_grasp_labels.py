@@ -52,6 +52,7 @@ def test_a_look_is_written_whole_and_listed_as_done(tmp_path):
     with pytest.raises(KeyError):
         store.add(broken)
     assert store.done() == {("box", 0)}, "a look that failed half-way leaves nothing behind"
+    assert store.add(look_result(pose=0)) is None, "a look another run wrote meanwhile is kept, not doubled"
     db = sqlite3.connect(path)
     assert db.execute("SELECT COUNT(*) FROM candidates").fetchone() == (2,)
     data = reader.read_labels(path)
