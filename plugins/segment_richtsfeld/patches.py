@@ -1,17 +1,18 @@
 """Pre-segmentation: surface patches on the grid, then model-selection merging of neighbouring patches.
 
-1. Smooth regions: neighbouring cells join when their normals agree (within ``max_angle_deg``), their
-   ranges do not jump, and each lies near the other's tangent plane. Connected components of those
-   links are the regions; regions under ``min_cells`` cells are left unassigned (the segmenter gives
-   their points to a neighbour at the end).
-2. A model per region: a plane (least squares, from summed moments) when most cells lie within the
-   noise band of it, otherwise a curved patch fitted by a quadric height field w = f(u, v) in the
-   region's principal frame. The paper fits B-spline surfaces; the quadric is our cheaper stand-in
-   (docs/segmentation.md, "Deviations").
-3. Model selection: neighbouring patches that touch in 3D are merged, greedily and most similar first,
-   when one model explains the union about as well as two models explain the parts: a plane for two
-   near-parallel planes, a quadric for curved patches (and a plane with a curved patch) whose normals
-   continue smoothly across their border.
+1. Smooth regions: neighbouring cells link when their normals agree (within ``max_angle_deg``), their
+   ranges do not jump, and each lies near the other's tangent plane. A cell with a failed link is an
+   edge cell and joins no region, so a region cannot leak along a crease; connected components of the
+   links between the other cells are the regions, and those under ``min_cells`` cells are dropped.
+   (Edge cells and dropped cells go to the nearest patch later, :func:`grid.fill_labels`.)
+2. A model per region: a plane (least squares, from summed moments) when ``inlier_fraction`` of its
+   cells lie within the noise band of it, otherwise a curved patch, whose model is a quadric height
+   field w = f(u, v) in the region's principal frame. The paper fits B-spline surfaces; the quadric is
+   our cheaper stand-in (docs/segmentation.md, "Deviations").
+3. Model selection: neighbouring patches that touch in 3D, with normals continuing across their border,
+   are merged, greedily and most similar border first, when one model explains the union (holds
+   ``inlier_fraction`` of its cells within the noise band): a plane for any two patches, a quadric when
+   at least one of them is curved. Two planes at an angle stay two patches: the relations judge them.
 
 All distances are in metres; the noise band grows with the range like the Kinect's depth noise.
 """
@@ -58,7 +59,7 @@ class Patches:
     kind: np.ndarray
     """(n,) PLANE or CURVED."""
     rms_m: np.ndarray
-    """(n,) RMS distance of the cells from the patch model."""
+    """(n,) RMS distance of the cells from the patch's least-squares plane."""
     plane_d: np.ndarray
     """(n,) offset d of the plane n.x + d = 0."""
 
@@ -144,7 +145,8 @@ def plane_fits(points: np.ndarray, labels: np.ndarray, n: int, viewpoint: np.nda
 def quadric_residuals(points: np.ndarray, centroid: np.ndarray, frame: np.ndarray) -> np.ndarray:
     """Distances of ``points`` from the least-squares quadric height field in ``frame``.
 
-    ``frame`` columns are the principal axes (the last-but-two is the normal): w = [1 u v u^2 uv v^2] c.
+    ``frame`` columns are the principal axes, smallest variance first, so column 0 is the normal: the
+    height w along it is fitted as [1, u, v, u^2, uv, v^2] . c over the other two coordinates.
     """
     local = (points - centroid) @ frame
     wn, u, v = local[:, 0], local[:, 1], local[:, 2]

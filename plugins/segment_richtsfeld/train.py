@@ -15,7 +15,6 @@ import datetime as dt
 import platform
 import shlex
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 

@@ -7,7 +7,6 @@ a table seen by a head camera at 1.3 m, a floor and a wall beyond it), with 2 mm
 from __future__ import annotations
 
 import argparse
-import math
 
 import numpy as np
 import pytest
