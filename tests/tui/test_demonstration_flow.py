@@ -124,8 +124,7 @@ async def _scenario(make_app, tmp_path):
         await pilot.press("r")  # run it on another seed
         await wait_until(pilot, lambda: screen_name(app) == "RunScreen")
         run = app.screen
-        run.query_one("#seed").value = "7"
-        await pilot.press("r")
+        await pilot.press("e", "backspace", "7", "enter")  # edit the seed, Enter runs
         await wait_until(pilot, lambda: run.outcome is not None, what="the run to finish")
         assert run.outcome.success, run.outcome.reason
         assert all(status == "ok" for status, _ in run.status.values())
@@ -135,7 +134,8 @@ async def _scenario(make_app, tmp_path):
 
     saved = yaml.safe_load((tmp_path / "programs" / "mug-to-tray.yaml").read_text())
     assert saved["steps"][4] == {"id": "place-1", "action": "place", "position_m": [0.68, -0.05]}
-    assert list(saved) == ["version", "name", "plugins", "steps"]
+    assert list(saved) == ["version", "name", "scene", "plugins", "steps"]
+    assert saved["scene"] == "fake-table", "the first of the backend's scenes by default"
     records = list((tmp_path / "runs" / "mug-to-tray").glob("*-seed7/record.json"))
     assert len(records) == 1, "the run wrote its record"
 

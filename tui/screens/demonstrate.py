@@ -83,6 +83,8 @@ class DemonstrateScreen(RobotWork, Screen):
             yield scene
             with Vertical(id="side"):
                 scenes = scene_names(self.app.backend, self._backend())
+                if scenes and self.scene is None:
+                    self.scene = scenes[0]  # a simulator needs a scene; the user can change it here
                 if scenes:
                     if self.scene and self.scene not in scenes:
                         scenes.append(self.scene)

@@ -55,7 +55,8 @@ frame or the object of another step. The plugins at the top are the program's de
 generate-grasps steps can override them.
 
 ## Run
-`r` runs the whole program on a fresh scene perturbed by the seed; `s` runs the highlighted step on
+`e` edits the seed (Enter runs with it); `r` runs the whole program on a fresh scene perturbed by
+the seed; `s` runs the highlighted step on
 the scene as the last run left it. Progress, the event log and the scene with the chosen grasp are
 live. `x` stops at any moment: the robot finishes its current motion, opens its gripper and stows its
 arm; the program is not changed. Run records go to `runs/<program>/<time>-seed<N>/`.

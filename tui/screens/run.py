@@ -37,6 +37,7 @@ class RunScreen(RobotWork, Screen):
         Binding("r", "run", "Run program"),
         Binding("s", "run_step", "Run step"),
         Binding("x", "stop", "Stop", priority=True),
+        Binding("e", "edit_seed", "Edit seed"),
         Binding("escape", "leave", "Back"),
     ]
 
@@ -56,7 +57,7 @@ class RunScreen(RobotWork, Screen):
                 with Horizontal(id="seedrow"):
                     yield Label("seed")
                     yield Input(str(self.app.seed), id="seed", type="integer")
-                    yield Label("r all · s step · x stop")
+                    yield Label("e edit · Enter/r run all · s step · x stop")
                 steps = StepList(id="steps")
                 steps.border_title = "progress"
                 yield steps
@@ -126,6 +127,14 @@ class RunScreen(RobotWork, Screen):
         self.running = self.in_robot("run" if only is None else f"run step {only}", fn, self._finished,
                                      lambda exc: self._finished(None))
 
+    def action_edit_seed(self) -> None:
+        self.query_one("#seed", Input).focus()
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        """Enter in the seed field runs the program on that seed."""
+        self.query_one(StepList).focus()
+        self.action_run()
+
     def action_stop(self) -> None:
         if not self.running:
             self.notify("Nothing is running.")
@@ -177,6 +186,9 @@ class RunScreen(RobotWork, Screen):
                                        chosen=chosen.grasp if chosen else None, selected=None, cursor_px=None)
 
     def action_leave(self) -> None:
+        if self.focused is self.query_one("#seed", Input):
+            self.query_one(StepList).focus()
+            return
         if self.running:
             self.notify("A run is in progress: x stops it first.", severity="warning")
             return
