@@ -1,0 +1,89 @@
+"""The sim backend and SimRobot: the Robot protocol over a bundled scene, reachability, safe state,
+ground truth, and the plugin's registration and 'pbd scenes' command."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pytest
+
+import pbd
+from pbd.errors import SceneError, UnreachableError
+from pbd.plugins import PluginRegistry, make_manager
+from pbd.robot import Robot
+from sim import plugin
+from sim.kinematics import STOW_Q
+
+pytestmark = pytest.mark.sim
+
+DOWN = np.column_stack([[0, 0, -1.0], [0, 1.0, 0], [1.0, 0, 0]])
+
+
+@pytest.fixture(scope="module")
+def robot():
+    with plugin.SimBackend().open("tabletop-box", seed=None) as r:
+        yield r
+
+
+def test_backend_is_registered_by_name():
+    registry = PluginRegistry(make_manager([plugin], load_entry_points=False))
+    backend = registry.get("backend", "sim")
+    assert backend.name == "sim" and backend.version == pbd.__version__
+    assert "tabletop-box" in backend.scene_names()
+
+
+def test_backend_needs_a_scene():
+    with pytest.raises(SceneError, match="tabletop-box"):
+        with plugin.SimBackend().open(None, None):
+            pass
+
+
+def test_sim_robot_is_a_robot(robot):
+    assert isinstance(robot, Robot)
+
+
+def test_look_at_the_table_sees_the_box(robot):
+    cloud = robot.look("table")
+    assert cloud.xyz_m.shape == (480, 640, 3)
+    assert (cloud.labels == 20).sum() > 200, "the scene's box is in view"
+    with pytest.raises(pbd.errors.RobotError, match="table"):
+        robot.look("ceiling")
+
+
+def test_reachability(robot):
+    # (what, position, expected)
+    for what, position, expected in (
+        ("above the box", (0.65, 0.12, 0.9), True),
+        ("far across the table", (1.3, 0.0, 0.8), False),
+    ):
+        assert robot.is_reachable(np.array(position), DOWN) is expected, f"{what}: expected {expected}"
+
+
+def test_move_arm_and_make_safe(robot):
+    with robot.world.saved_state():
+        robot.move_arm(np.array([0.6, -0.15, 0.95]), DOWN)
+        hand = robot.manipulator.arm.hand_pose()
+        assert np.linalg.norm(hand.position_m - [0.6, -0.15, 0.95]) < 0.004
+        with pytest.raises(UnreachableError):
+            robot.move_arm(np.array([1.3, 0.0, 0.8]), DOWN)
+        robot.make_safe()
+        assert np.abs(robot.manipulator.arm.q() - STOW_Q).max() < 0.02, "stowed"
+        assert robot.manipulator.gripper.width_m() > 0.09, "open"
+
+
+def test_ground_truth_lists_the_objects(robot):
+    truth = robot.ground_truth()
+    assert [o["name"] for o in truth["objects"]] == ["target"]
+    assert truth["objects"][0]["bottom_centre_m"][:2] == pytest.approx([0.65, 0.12], abs=0.01)
+
+
+def test_scenes_command(capsys):
+    parser = argparse.ArgumentParser()
+    commands = parser.add_subparsers()
+    bench = commands.add_parser("bench").add_subparsers()
+    plugin.pbd_add_commands(commands=commands, bench=bench)
+    args = parser.parse_args(["scenes"])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert "tabletop-box" in out and "tabletop-two" in out
