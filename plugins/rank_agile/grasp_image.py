@@ -13,8 +13,11 @@ The points in it are projected along z onto an image of ``rows x cols`` pixels: 
 (fingertip) edge, rows run towards the palm; column 0 is the -y edge. A pixel is 1 when at least one
 point falls in it. A surface seen face-on has about as many points as pixels, so it comes out
 speckled; a morphological closing (``close_px``: dilation then erosion by a square of 2 * close_px + 1
-pixels, the border not eroding) fills such holes and keeps thin outlines thin. All candidates are done
-in one pass: a k-d tree finds each grasp's nearby points, then one vectorised transform bins them all.
+pixels, the border not eroding) fills such holes and keeps thin outlines thin.
+
+All candidates are done together: one matrix product takes every point into every hand frame (in
+chunks of candidates, so memory stays near ``CHUNK_VALUES`` floats), then the points inside are binned
+in one vectorised step.
 """
 
 from __future__ import annotations
@@ -58,6 +61,10 @@ class ImageSpec:
 DEFAULT_IMAGE = ImageSpec()
 
 
+CHUNK_VALUES = 6_000_000
+"""Hand coordinates computed at once (points x candidates x 3), about 24 MB of float32."""
+
+
 def grasp_images(points_m: np.ndarray, positions_m: np.ndarray, rotations: np.ndarray,
                  spec: ImageSpec = DEFAULT_IMAGE) -> np.ndarray:
     """(n, rows, cols) bool images of ``n`` grasps over the cloud ``points_m`` (M, 3).
@@ -73,22 +80,26 @@ def grasp_images(points_m: np.ndarray, positions_m: np.ndarray, rotations: np.nd
     points = points[np.isfinite(points).all(axis=1)]
     if n == 0 or len(points) == 0:
         return images
-    from scipy.spatial import cKDTree
-
-    near = cKDTree(points).query_ball_point(positions_m, spec.reach_m, return_sorted=False)
-    counts = np.fromiter((len(ix) for ix in near), dtype=np.int64, count=n)
-    if counts.sum() == 0:
-        return images
-    point_ix = np.concatenate([np.asarray(ix, dtype=np.int64) for ix in near])
-    grasp_ix = np.repeat(np.arange(n), counts)
-    offset = points[point_ix] - positions_m[grasp_ix]
-    local = np.einsum("ki,kij->kj", offset, rotations[grasp_ix])  # R^T (p - origin), row by row
-    x, y, z = local[:, 0], local[:, 1], local[:, 2]
-    row = np.floor((spec.depth_near_m - x) / spec.depth_m * spec.rows).astype(np.int64)
-    col = np.floor((y + spec.across_m / 2) / spec.across_m * spec.cols).astype(np.int64)
-    inside = (row >= 0) & (row < spec.rows) & (col >= 0) & (col < spec.cols) & (np.abs(z) <= spec.height_m / 2)
+    centre = positions_m.mean(axis=0)  # work near the grasps, so float32 loses nothing that matters
+    local_points = (points - centre).astype(np.float32)
+    row_scale, col_scale = spec.rows / spec.depth_m, spec.cols / spec.across_m
+    chunk = max(1, CHUNK_VALUES // (3 * len(points)))
     flat = images.reshape(-1)
-    flat[(grasp_ix[inside] * spec.rows + row[inside]) * spec.cols + col[inside]] = True
+    for first in range(0, n, chunk):
+        R = rotations[first : first + chunk]
+        c = len(R)
+        # hand coordinates R^T (p - origin) = (p - centre) R - (origin - centre) R, all c hands in one product
+        hand = local_points @ R.transpose(1, 0, 2).reshape(3, 3 * c).astype(np.float32)
+        hand = hand.reshape(len(points), c, 3) - np.einsum("ki,kij->kj", positions_m[first : first + c] - centre,
+                                                           R).astype(np.float32)
+        row = (spec.depth_near_m - hand[..., 0]) * row_scale
+        col = (hand[..., 1] + spec.across_m / 2) * col_scale
+        inside = (np.abs(hand[..., 2]) <= spec.height_m / 2) & (row >= 0) & (row < spec.rows) & (col >= 0) & \
+            (col < spec.cols)
+        point_ix, grasp_ix = np.nonzero(inside)
+        r = row[point_ix, grasp_ix].astype(np.int64)  # non-negative: truncation is floor
+        q = col[point_ix, grasp_ix].astype(np.int64)
+        flat[((first + grasp_ix) * spec.rows + r) * spec.cols + q] = True
     return close_images(images, spec.close_px)
 
 

@@ -64,7 +64,9 @@ def cell_histograms(images: np.ndarray, spec: HogSpec = DEFAULT_HOG) -> np.ndarr
     images = np.asarray(images)
     n, rows, cols = images.shape
     cy, cx, _, _ = spec.grid(rows, cols)
+    c = spec.cell_px
     d_row, d_col = gradients(images)
+    d_row, d_col = d_row[:, : cy * c, : cx * c], d_col[:, : cy * c, : cx * c]
     magnitude = np.hypot(d_row, d_col)
     angle = np.mod(np.arctan2(d_row, d_col), np.pi)  # unsigned orientation in [0, pi)
     position = angle / (np.pi / spec.bins) - 0.5  # bin centres at (k + 0.5) * pi / bins
@@ -72,12 +74,12 @@ def cell_histograms(images: np.ndarray, spec: HogSpec = DEFAULT_HOG) -> np.ndarr
     upper_weight = position - lower
     lower_bin = np.mod(lower.astype(np.int64), spec.bins)
     upper_bin = np.mod(lower_bin + 1, spec.bins)
-    votes = np.zeros((n, rows, cols, spec.bins))
-    for k in range(spec.bins):
-        votes[..., k] = magnitude * ((lower_bin == k) * (1.0 - upper_weight) + (upper_bin == k) * upper_weight)
-    c = spec.cell_px
-    votes = votes[:, : cy * c, : cx * c]
-    return votes.reshape(n, cy, c, cx, c, spec.bins).sum(axis=(2, 4))
+    cell = (np.arange(cy * c)[:, None] // c) * cx + np.arange(cx * c)[None, :] // c  # each pixel's cell
+    base = (np.arange(n)[:, None, None] * (cy * cx) + cell[None]) * spec.bins
+    size = n * cy * cx * spec.bins
+    hist = np.bincount((base + lower_bin).ravel(), (magnitude * (1.0 - upper_weight)).ravel(), minlength=size)
+    hist += np.bincount((base + upper_bin).ravel(), (magnitude * upper_weight).ravel(), minlength=size)
+    return hist.reshape(n, cy, cx, spec.bins)
 
 
 def hog_features(images: np.ndarray, spec: HogSpec = DEFAULT_HOG) -> np.ndarray:
