@@ -144,7 +144,9 @@ def resolve_objects(names: Iterable[str]) -> tuple[str, ...]:
     names = tuple(names)
     if not names:
         return default_objects()
-    if len(names) == 1 and names[0] not in OBJECTS and (names[0].endswith((".yaml", ".yml")) or names[0] in _set_names()):
+    is_set = len(names) == 1 and names[0] not in OBJECTS and (
+        names[0].endswith((".yaml", ".yml")) or names[0] in _set_names())
+    if is_set:
         _, members = load_object_set(names[0])
         return tuple(m.name for m in members if m.role == "trained")
     unknown = [n for n in names if n not in valid_names()]
@@ -243,7 +245,8 @@ class LabelFile:
             look_id = int(cur.lastrowid)
             db.executemany(
                 "INSERT INTO candidates VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                [(look_id, c["candidate"], c["origin"], c["source"], json.dumps(c["position_m"]), json.dumps(c["rotation"]), c["width_m"],
+                [(look_id, c["candidate"], c["origin"], c["source"], json.dumps(c["position_m"]),
+                  json.dumps(c["rotation"]), c["width_m"],
                   json.dumps(c["metrics"]), int(c["tried"]), c["success"], c["stage"], c["message"], c["lift_m"],
                   c["object_rotation_deg"]) for c in look["candidates"]])
             db.execute("COMMIT")

@@ -3,7 +3,8 @@
 ``fit_svm`` trains ``sklearn.svm.SVC(kernel='poly', degree=2)`` and copies out what prediction needs:
 support vectors, dual coefficients, intercept, the kernel's gamma and coef0. Probabilities come from
 Platt's sigmoid fitted to held-out decision values (:func:`fit_platt`; the trainer gets those from its
-cross-validation folds), not from ``SVC(probability=True)``, which scikit-learn 1.9 deprecates. :class:`PolySvm` predicts from those arrays alone:
+cross-validation folds), not from ``SVC(probability=True)``, which scikit-learn 1.9 deprecates.
+:class:`PolySvm` predicts from those arrays alone:
 
     decision(x) = sum_i alpha_i * (gamma * <sv_i, x> + coef0) ** 2 + b      (> 0: success)
     P(success | x) = 1 / (1 + exp(A * decision(x) + B))

@@ -164,7 +164,8 @@ class TrainingReport:
             return out
         out += [
             (f"cross-validated accuracy ({cv.folds}-fold by look)",
-             f"{cv.accuracy:.3f} (fold sd {float(np.std(cv.fold_accuracies)):.3f}; majority class {cv.majority_rate:.3f})"),
+             f"{cv.accuracy:.3f} (fold sd {float(np.std(cv.fold_accuracies)):.3f}; "
+             f"majority class {cv.majority_rate:.3f})"),
             ("balanced accuracy", f"{cv.balanced_accuracy:.3f}"),
             ("  on the sampler's candidates only", f"{cv.sampler_accuracy:.3f} (majority class "
              f"{cv.sampler_majority_rate:.3f}, balanced {cv.sampler_balanced_accuracy:.3f})"),
