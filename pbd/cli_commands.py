@@ -10,7 +10,7 @@ from rich.table import Table
 
 from pbd.errors import PbdError, ProgramValidationError
 
-console = Console(highlight=False)
+console = Console(highlight=False, soft_wrap=True)
 
 
 def add_core_commands(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:

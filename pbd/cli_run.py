@@ -15,7 +15,7 @@ from rich.console import Console
 
 from pbd.events import Notice, RunFinished, RunStarted, StepFailed, StepFinished, StepStarted
 
-console = Console(highlight=False)
+console = Console(highlight=False, soft_wrap=True)
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
