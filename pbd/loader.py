@@ -29,7 +29,7 @@ from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from pbd.atomic import atomic_write_text
 from pbd.errors import ProgramError, ProgramValidationError
-from pbd.program import PROGRAM_VERSION, Program
+from pbd.program import PROGRAM_VERSION, Program, _Step
 from pbd.schema_errors import STEP_MODELS, step_id_at, translate, version_error
 from pbd.source_map import Path, SourceMap, is_empty, read_yaml
 from pbd.validation import INVALID, check_program
@@ -148,13 +148,17 @@ def _partial_program(data: dict) -> tuple[Program, list[int], bool]:
     """A stand-in for a program that failed validation, for the meaning checks: the top-level
     fields as far as they are valid, and each step with a known action likewise. Returns it with the
     original index of each step kept, and whether every step could stand in."""
-    steps, kept = [], []
+    steps, kept, unreadable = [], [], 0
     raw_steps = data.get("steps")
     raw_steps = raw_steps if isinstance(raw_steps, list) else []
     for i, raw in enumerate(raw_steps):
         action = raw.get("action") if isinstance(raw, dict) else None
         model = STEP_MODELS.get(action) if isinstance(action, str) else None
         if model is None:
+            unreadable += 1
+            if isinstance(raw, dict) and isinstance(raw.get("id"), str):
+                steps.append(_Step.model_construct(id=raw["id"]))  # its id still counts for duplicates
+                kept.append(i)
             continue
         try:
             steps.append(model.model_validate(raw))
@@ -165,7 +169,7 @@ def _partial_program(data: dict) -> tuple[Program, list[int], bool]:
             steps.append(model.model_construct(**fields))
         kept.append(i)
     program = Program.model_construct(**_valid_fields(Program, data), steps=steps)
-    return program, kept, len(kept) == len(raw_steps) and isinstance(data.get("steps"), list)
+    return program, kept, unreadable == 0 and isinstance(data.get("steps"), list)
 
 
 def _remember_layout(model: BaseModel, raw: dict, path: Path, positions: SourceMap) -> None:
