@@ -58,6 +58,16 @@ def test_editor_keys(make_app, tmp_path, monkeypatch):
             await pilot.pause(0.2)
             assert doc.steps[2]["ranker"] == "random"
 
+            await pilot.press("S")  # the scene, checked against the backend's
+            await wait_until(pilot, lambda: screen_name(app) == "PromptScreen")
+            app.screen.query_one("Input").value = "nowhere"
+            await pilot.pause()
+            assert "unknown scene" in str(app.screen.query_one("#problem").render())
+            app.screen.query_one("Input").value = "fake-other"
+            await pilot.press("enter")
+            await wait_until(pilot, lambda: screen_name(app) == "EditorScreen")
+            assert doc.data["scene"] == "fake-other"
+
             await pilot.press("escape")  # unsaved: asks
             await pilot.pause()
             assert screen_name(app) == "ConfirmScreen"
@@ -71,4 +81,5 @@ def test_editor_keys(make_app, tmp_path, monkeypatch):
     saved = yaml.safe_load(path.read_text())
     assert [s["id"] for s in saved["steps"]] == ["look", "segment", "red-grasps", "pick", "put", "gripper"]
     assert saved["steps"][2]["ranker"] == "random"
+    assert saved["scene"] == "fake-other"
     assert saved["steps"][4]["relative_to"]["dimensions_m"] == [0.118, 0.067, 0.065]

@@ -12,6 +12,7 @@ from textual.widgets import Footer, Header, Static
 
 from tui.screens.action_picker import ActionPickerScreen
 from tui.screens.confirm import ConfirmScreen
+from tui.screens.prompt import PromptScreen
 from tui.services.document import ProgramDocument
 from tui.widgets.plugin_bar import PluginBar, PluginChosen
 from tui.widgets.step_form import FieldCommitted, StepForm
@@ -38,6 +39,8 @@ class EditorScreen(Screen):
         Binding("J,ctrl+down", "move(1)", "Move down"),
         Binding("e", "edit", "Edit fields"),
         Binding("r", "run", "Run"),
+        Binding("D", "description", "Description"),
+        Binding("S", "scene", "Scene"),
         Binding("escape", "leave", "Back"),
     ]
 
@@ -163,6 +166,37 @@ class EditorScreen(Screen):
             return
         self._refresh(select=self.index)
         self.notify(f"Saved {path}.", title="saved")
+
+    def action_description(self) -> None:
+        def done(text: str | None) -> None:
+            if text is not None:
+                self.document.set_top("description", text or None)
+                self._refresh(select=self.index)
+
+        self.app.push_screen(PromptScreen("What the program does:", str(self.document.data.get("description") or ""),
+                                          hint="Enter to accept (empty: none), Escape to cancel"), done)
+
+    def action_scene(self) -> None:
+        from tui.services.robot_thread import scene_names
+
+        try:
+            names = scene_names(self.app.backend, self.app.registry.get("backend", self.app.backend))
+        except Exception:
+            names = []
+
+        def check(text: str) -> str:
+            if not text.strip() or not names or text.strip() in names or text.strip().endswith((".yaml", ".yml")):
+                return ""
+            return f"unknown scene; the backend has: {', '.join(names)} (or give a scene file path)"
+
+        def done(text: str | None) -> None:
+            if text is not None:
+                self.document.set_top("scene", text or None)
+                self._refresh(select=self.index)
+
+        hint = ("scenes: " + ", ".join(names) + " · " if names else "") + "Enter to accept, Escape to cancel"
+        self.app.push_screen(PromptScreen("Scene to run on:", str(self.document.data.get("scene") or ""), check,
+                                          hint=hint), done)
 
     def action_run(self) -> None:
         if self.document.program is None:

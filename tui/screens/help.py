@@ -48,7 +48,7 @@ candidate's score and its five metrics (lower is better).
 ## Adapt (the editor)
 Steps on the left, the highlighted step's fields on the right. `i` insert a step after the highlighted
 one · `c` copy · `x` delete · `K`/`J` (or `ctrl+↑`/`ctrl+↓`) move · `e` or `Enter` edit the fields ·
-`ctrl+z` undo · `ctrl+y` redo · `ctrl+s` save · `r` run. Fields take YAML values such as `[0.7, 0.1]`
+`ctrl+z` undo · `ctrl+y` redo · `ctrl+s` save · `r` run · `D` description · `S` scene. Fields take YAML values such as `[0.7, 0.1]`
 or `table`; they are checked as you type with the same messages as `pbd validate`, and applied on
 `Enter` or when you leave the field. `relative_to` and `object` can be set from a list: a fixed
 frame or the object of another step. The plugins at the top are the program's defaults; segment and
