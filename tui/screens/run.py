@@ -57,7 +57,7 @@ class RunScreen(RobotWork, Screen):
                 with Horizontal(id="seedrow"):
                     yield Label("seed")
                     yield Input(str(self.app.seed), id="seed", type="integer")
-                    yield Label("e edit · Enter/r run all · s step · x stop")
+                    yield Label("e edit · r all · s step · x stop")
                 steps = StepList(id="steps")
                 steps.border_title = "progress"
                 yield steps
