@@ -398,8 +398,8 @@ def grasp_in_object_frame(grasp: Grasp, object_points_m: np.ndarray, up: np.ndar
     position = inv[:3, :3] @ grasp.position_m + inv[:3, 3]
     rotation = inv[:3, :3] @ grasp.rotation
     return DemonstratedGrasp(
-        position_m=tuple(round(float(v), 4) for v in position),
-        orientation_xyzw=tuple(round(float(v), 5) for v in quaternion_from_matrix(rotation)),
+        position_m=tuple(round(float(v), 4) + 0.0 for v in position),  # + 0.0 turns -0.0 into 0.0
+        orientation_xyzw=tuple(round(float(v), 5) + 0.0 for v in quaternion_from_matrix(rotation)),
     )
 
 
