@@ -231,14 +231,17 @@ def _plan_place(m: Manipulator, target: PlaceTarget, below_m: float):
             lower = planner.line(legs[-1][-1], release)
             if lower is not None:
                 return [("line", leg) for leg in legs], lower, release
+        up = planner.escape_up(m.arm.q(), below_m)
+        start = m.arm.q() if up is None else up[-1]
         for q_above in m.kinematics.solutions(above.position_m, release.rotation, max_count=IK_SOLUTIONS_TRIED):
-            route = planner.approach_from_above(above, q_above, m.arm.q(), below_m=below_m)
+            route = planner.approach_from_above(above, q_above, start, below_m=below_m)
             if route is None:
                 continue
             travel, descend = route
             lower = planner.line(descend[-1], release)
             if lower is not None:
-                return [("travel", travel), ("line", descend)], lower, release
+                first = [] if up is None else [("line", up)]
+                return first + [("travel", travel), ("line", descend)], lower, release
     return None
 
 

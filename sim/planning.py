@@ -178,24 +178,41 @@ class Planner:
         gripper_link) from the pose at ``start_q`` to ``goal`` without turning it over: one line when
         that is clear of everything by TRAVEL_MARGIN_M, else up to a height clear of every obstacle,
         across, and down. The hand only turns about the vertical, so the held object stays upright
-        and does not swing. None when neither works."""
-        kin = self.kinematics
-        start = kin.forward(start_q)
-        direct = self.line(start_q, goal, margin_m=TRAVEL_MARGIN_M)
-        if direct is not None:
-            return [direct]
+        and does not swing. The way up may start closer than the margin (just lifted beside a
+        neighbour) as long as nothing touches. None when no such route works."""
+        start = self.kinematics.forward(start_q)
+        if not self.collides(start_q, TRAVEL_MARGIN_M):
+            direct = self.line(start_q, goal, margin_m=TRAVEL_MARGIN_M)
+            if direct is not None:
+                return [direct]
         top = max((box[1][2] for box in self.boxes), default=0.0)
         height = max(top + HOVER_CLEARANCE_M + below_m, start.position_m[2], goal.position_m[2])
-        corners = (Pose(np.append(start.position_m[:2], height), start.rotation),
-                   Pose(np.append(goal.position_m[:2], height), goal.rotation), goal)
+        corners = (
+            (Pose(np.append(start.position_m[:2], height), start.rotation), 0.0),
+            (Pose(np.append(goal.position_m[:2], height), goal.rotation), TRAVEL_MARGIN_M),
+            (goal, TRAVEL_MARGIN_M),
+        )
         legs, q = [], np.asarray(start_q, dtype=float)
-        for corner in corners:
-            leg = self.line(q, corner, margin_m=TRAVEL_MARGIN_M)
+        for corner, margin in corners:
+            leg = self.line(q, corner, margin_m=margin)
             if leg is None:
                 return None
             legs.append(leg)
             q = leg[-1]
         return legs
+
+    def escape_up(self, start_q: np.ndarray, below_m: float = 0.0) -> list[np.ndarray] | None:
+        """A straight line up from ``start_q`` (touching nothing) to where the arm is TRAVEL_MARGIN_M
+        clear of everything, or None when it is clear already or cannot get clear that way."""
+        if not self.collides(start_q, TRAVEL_MARGIN_M):
+            return None
+        start = self.kinematics.forward(start_q)
+        top = max((box[1][2] for box in self.boxes), default=0.0)
+        height = max(top + HOVER_CLEARANCE_M + below_m, start.position_m[2] + 0.02)
+        path = self.line(start_q, Pose(np.append(start.position_m[:2], height), start.rotation), margin_m=0.0)
+        if path is None or self.collides(path[-1], TRAVEL_MARGIN_M):
+            return None
+        return path
 
 
 def _aabb(world: SimWorld, body: int) -> tuple[np.ndarray, np.ndarray]:

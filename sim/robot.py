@@ -111,14 +111,14 @@ class SimRobot:
         self.stow()
 
     def stow(self) -> None:
-        """Bring the arm to its tucked pose: straight up out of the way first, then a clear route; when
-        none is clear (the hand boxed in), the arm is set there directly, as a last resort."""
+        """Bring the arm to its tucked pose: straight up first when it is close to something, then a
+        clear route; when none is clear (the hand boxed in), the arm is set there directly, as a last
+        resort."""
         m = self.manipulator
         planner = m.arm.planner
         planner.update(held=m.held, hand=m.arm.hand_pose())
-        hand = m.arm.hand_pose()
-        up = planner.line(m.arm.q(), Pose(hand.position_m + [0.0, 0.0, 0.08], hand.rotation), margin_m=0.0)
-        if up is not None and not planner.clears([m.arm.q(), np.array(STOW_Q)]):
+        up = planner.escape_up(m.arm.q())
+        if up is not None:
             m.arm.run_line(up, MOVE_SPEED_M_S)
         route = planner.travel_path(m.arm.q(), np.array(STOW_Q), margin_m=0.01)
         if route is not None:
