@@ -113,6 +113,7 @@ class StepExecutor:
         segmentation = self._call("segmenter", name, segmenter.segment, self.state.cloud)
         self.state.segmentation = segmentation
         self.state.segment_step = step.id
+        self.state.segmenter = name
         descr = [self.describe_segment(s) for s in segmentation.segments]
         summary = f"{name}: {len(segmentation.segments)} objects" + (": " + "; ".join(descr) if descr else "")
         return summary, {"segmenter": name, "objects": len(segmentation.segments)}
@@ -173,7 +174,7 @@ class StepExecutor:
         """Look, segment and generate again (after a failed grasp may have moved the object)."""
         cloud = self.robot.look(self.state.look_target)
         self.state.cloud = cloud
-        name = self.plugins["segmenter"]
+        name = self.state.segmenter or self.plugins["segmenter"]  # the one the last segment step used
         segmenter = self.registry.get("segmenter", name)
         self.state.segmentation = self._call("segmenter", name, segmenter.segment, cloud)
         segment, distance = self.match(grasp_step.id, grasp_step.object)

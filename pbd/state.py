@@ -46,6 +46,8 @@ class RunState:
     look_target: object = "table"
     segmentation: Segmentation | None = None
     segment_step: str | None = None
+    segmenter: str | None = None
+    """Name of the segmenter the last segment step used (perceiving again uses it too)."""
     grasp_sets: dict[str, GraspSet] = field(default_factory=dict)
     chosen: dict[str, RankedGrasp] = field(default_factory=dict)
     """Per select-grasp step: the candidate that was executed successfully."""
