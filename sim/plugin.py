@@ -8,11 +8,16 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-from typing import Iterator
+from typing import TYPE_CHECKING, Iterator
 
 import pbd
 from pbd.errors import SceneError
 from pbd.plugins import hookimpl
+
+if TYPE_CHECKING:
+    from sim.camera import DepthNoise
+    from sim.robot import SimRobot
+    from sim.scene import PerturbLevel
 
 
 class SimBackend:
@@ -22,9 +27,16 @@ class SimBackend:
     version = pbd.__version__
 
     @contextlib.contextmanager
-    def open(self, scene: str | None, seed: int | None, gui: bool = False) -> Iterator["SimRobot"]:
+    def open(self, scene: str | None, seed: int | None, gui: bool = False, *,
+             level: "PerturbLevel | float | None" = None, noise: "bool | DepthNoise" = False) -> Iterator["SimRobot"]:
         """Build ``scene`` (a bundled name or a YAML path), perturbed by ``seed`` (None: as written),
-        and yield a :class:`sim.robot.SimRobot` on it; everything is disconnected on exit."""
+        and yield a :class:`sim.robot.SimRobot` on it; everything is disconnected on exit.
+
+        ``level`` sizes the perturbation (:func:`sim.scene.perturb`: a :class:`~sim.scene.PerturbLevel`
+        or a scale of the scene's jitter; None: the scene's own). ``noise`` switches on the camera's
+        structured-light depth noise: True for :class:`~sim.camera.DepthNoise` seeded by ``seed``, or a
+        ``DepthNoise`` of your own; False (the default) renders exact depth."""
+        from sim.camera import DepthNoise
         from sim.robot import SimRobot
         from sim.scene import build_scene, load_scene, perturb, scene_names
         from sim.world import SimWorld
@@ -32,10 +44,11 @@ class SimBackend:
         if scene is None:
             raise SceneError("(none)", "the simulator needs a scene: give the program a 'scene' or pass --scene",
                              choices=scene_names())
-        spec = perturb(load_scene(scene), seed)
+        spec = perturb(load_scene(scene), seed, level)
+        depth_noise = DepthNoise(seed=seed or 0) if noise is True else (noise or None)
         with SimWorld(gui=gui) as world:
             build_scene(world, spec)
-            robot = SimRobot(world)
+            robot = SimRobot(world, noise=depth_noise)
             try:
                 yield robot
             finally:

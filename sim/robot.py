@@ -14,7 +14,7 @@ from pbd.cloud import PointCloud
 from pbd.errors import MotionError, RobotError, UnreachableError
 from pbd.grasp import Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
-from sim.camera import HeadCamera
+from sim.camera import DepthNoise, HeadCamera
 from sim.execution import Manipulator, execute_grasp, place
 from sim.ground_truth import scene_summary
 from sim.kinematics import READY_Q, STOW_Q, Pose
@@ -29,9 +29,10 @@ _STOWED_RAD = 0.05
 class SimRobot:
     """The Robot protocol over a SimWorld. Create after the scene is built; :meth:`close` before the world."""
 
-    def __init__(self, world: SimWorld, camera: HeadCamera | None = None):
+    def __init__(self, world: SimWorld, camera: HeadCamera | None = None, noise: DepthNoise | None = None):
+        """``camera`` defaults to the head camera, with ``noise`` (None: exact depth) when given."""
         self.world = world
-        self.camera = camera or HeadCamera(world)
+        self.camera = camera or HeadCamera(world, noise=noise)
         self.manipulator = Manipulator.attach(world)
 
     def close(self) -> None:

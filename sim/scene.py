@@ -3,8 +3,9 @@
 A scene file is validated by the pydantic models below (their field docstrings are the format's
 reference; docs/simulator.md shows a complete file). Bundled scenes live in ``sim/scenes/``;
 :func:`load_scene` takes a bundled name or a path. :func:`perturb` moves and turns the objects and
-adds distractors, the same way for the same seed. :func:`build_scene` puts a scene into a
-:class:`~sim.world.SimWorld`.
+adds distractors, the same way for the same seed; given a :class:`PerturbLevel` (or a scale factor)
+it perturbs by a chosen size instead, for replay benchmarks that sweep the size. :func:`build_scene`
+puts a scene into a :class:`~sim.world.SimWorld`.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ from sim.ground_truth import ObjectPose, ground_truth_pose, scene_summary
 from sim.world import SimWorld
 
 __all__ = [
-    "Scene", "TableSpec", "ObjectSpec", "Perturbation", "Zone", "load_scene", "parse_scene", "scene_names",
-    "perturb", "build_scene", "ObjectPose", "ground_truth_pose", "scene_summary",
+    "Scene", "TableSpec", "ObjectSpec", "Perturbation", "PerturbLevel", "Zone", "load_scene", "parse_scene",
+    "scene_names", "perturb", "build_scene", "ObjectPose", "ground_truth_pose", "scene_summary",
 ]
 
 
@@ -112,6 +113,30 @@ class Perturbation(_Model):
         if not 0 <= lo <= hi:
             raise ValueError(f"distractors must be [fewest, most] with 0 <= fewest <= most, got {[lo, hi]}")
         return self
+
+
+class PerturbLevel(_Model):
+    """A perturbation of a set size, for sweeping replay benchmarks (:func:`perturb` with ``level=``).
+
+    Unlike the scene's own :class:`Perturbation` (uniform jitter up to a bound), every perturbable object
+    moves by exactly ``displacement_m`` and turns by exactly ``turn_deg``; only the direction of the move
+    and the sense of the turn are random. Distractors come from the scene's ``distractor_kinds`` and keep
+    its clearance, region and ``keep_clear`` discs, except that ``touching`` ones are put against the
+    target object.
+    """
+
+    name: str = "custom"
+    """Label of the level in reports ('none', 'small', ...)."""
+    displacement_m: float = Field(0.0, ge=0, le=0.3)
+    """Distance every perturbable object moves on the table, in a random direction, metres."""
+    turn_deg: float = Field(0.0, ge=0, le=180)
+    """Angle every perturbable object turns about the vertical, clockwise or anticlockwise at random."""
+    distractors: int = Field(0, ge=0, le=8)
+    """Distractors placed apart from everything (at least the scene's ``clearance_m`` away)."""
+    touching: int = Field(0, ge=0, le=3)
+    """Distractors placed against the target: their footprints :data:`TOUCH_GAP_M` from its footprint."""
+    target: str | None = None
+    """Name of the object the touching distractors touch; default: the scene's first perturbable object."""
 
 
 class Scene(_Model):
@@ -214,14 +239,40 @@ DISTRACTOR_COLOURS: tuple[tuple[float, float, float], ...] = (
 """Colours distractors are painted; those close to a scene object's colour are skipped."""
 
 
-def perturb(scene: Scene, seed: int | None) -> Scene:
-    """A changed copy of ``scene``: objects jittered and turned, distractors added; None: unchanged.
+TOUCH_GAP_M = 0.002
+"""Gap between the footprints of a touching distractor and its target (boxes: their rectangles;
+cylinders: their circles; meshes: the rectangle of ``footprint_m``, so a round mesh may stand a
+little further off). Far below the 0.02 m a Euclidean clustering bridges."""
 
-    The same scene and seed always give the same result. Objects keep out of each other's footprint
-    (plus ``clearance_m``); distractors also keep out of ``keep_clear`` discs and stay reachable.
+
+def perturb(scene: Scene, seed: int | None, level: "PerturbLevel | float | None" = None) -> Scene:
+    """A changed copy of ``scene``: objects jittered and turned, distractors added; seed None: unchanged.
+
+    The same scene, seed and level always give the same result. Objects keep out of each other's
+    footprint (plus ``clearance_m``); distractors also keep out of ``keep_clear`` discs and stay reachable.
+
+    ``level`` None perturbs as the scene's :class:`Perturbation` says. A number scales its position and
+    yaw jitter (0.5: half as far, 2: twice). A :class:`PerturbLevel` moves and turns every perturbable
+    object by exactly its sizes and adds its distractors (SceneError when they do not fit on the table).
     """
     if seed is None:
         return scene.model_copy(deep=True)
+    if isinstance(level, PerturbLevel):
+        return _perturb_level(scene, seed, level)
+    if level is None:
+        return _perturb_jitter(scene, seed)
+    if not level >= 0:
+        raise SceneError(scene.name, f"a perturbation scale must be 0 or more, got {level!r}")
+    pert = scene.perturbation.model_copy(update={
+        "position_jitter_m": scene.perturbation.position_jitter_m * float(level),
+        "yaw_jitter_deg": scene.perturbation.yaw_jitter_deg * float(level),
+    })
+    scaled = _perturb_jitter(scene.model_copy(update={"perturbation": pert}), seed)
+    return scaled.model_copy(update={"perturbation": scene.perturbation.model_copy(deep=True)})
+
+
+def _perturb_jitter(scene: Scene, seed: int) -> Scene:
+    """The scene's own perturbation (:func:`perturb` with no level)."""
     rng = np.random.default_rng(seed)
     pert = scene.perturbation
     placed: list[tuple[float, float, float]] = []  # (x, y, footprint radius)
@@ -262,6 +313,102 @@ def perturb(scene: Scene, seed: int | None) -> Scene:
                 placed.append((*xy, radius))
                 break
     return scene.model_copy(update={"objects": objects, "seed": seed}, deep=True)
+
+
+def _perturb_level(scene: Scene, seed: int, level: PerturbLevel) -> Scene:
+    """:func:`perturb` by a :class:`PerturbLevel`: exact moves and turns, then touching and far distractors."""
+    rng = np.random.default_rng(seed)
+    pert = scene.perturbation
+    placed: list[tuple[float, float, float]] = []  # (x, y, footprint radius)
+    objects: list[ObjectSpec] = []
+    for obj in scene.objects:
+        radius = obj.resolved_kind().footprint_radius_m
+        new = obj
+        if obj.perturb:
+            for _ in range(200):
+                heading = rng.uniform(-math.pi, math.pi)
+                yaw = obj.yaw_deg + level.turn_deg * float(rng.choice((-1.0, 1.0)))
+                xy = (obj.position_m[0] + level.displacement_m * math.cos(heading),
+                      obj.position_m[1] + level.displacement_m * math.sin(heading))
+                if _on_table(scene, xy, radius) and _free(placed, xy, radius, pert.clearance_m):
+                    new = obj.model_copy(update={"position_m": _round(xy), "yaw_deg": round(float(yaw), 2)})
+                    break
+            else:
+                raise SceneError(scene.name, f"object {obj.name!r} cannot move {level.displacement_m} m "
+                                 f"without leaving the table or meeting another object")
+        placed.append((*new.position_m, radius))
+        objects.append(new)
+    used = [o.resolved_kind().rgba for o in objects if o.resolved_kind().rgba is not None]
+    colours = [c for c in DISTRACTOR_COLOURS if all(_colour_distance(c, u[:3]) > 0.35 for u in used)]
+
+    def draw_kind():
+        kind = catalog.get_kind(pert.distractor_kinds[int(rng.integers(len(pert.distractor_kinds)))])
+        colour = colours[int(rng.integers(len(colours)))] if colours and kind.shape != "urdf" else None
+        return kind, colour
+
+    def allowed(xy, radius: float, others) -> bool:
+        return (math.hypot(*xy) <= pert.max_reach_m and _on_table(scene, xy, radius)
+                and _free(others, xy, radius, pert.clearance_m)
+                and all(math.dist(xy, z.centre_m) > z.radius_m + radius for z in pert.keep_clear))
+
+    if level.touching:
+        index = _target_index(scene, level)
+        target, target_kind = objects[index], objects[index].resolved_kind()
+        others = [c for i, c in enumerate(placed) if i != index]
+        for i in range(level.touching):
+            kind, colour = draw_kind()
+            for _ in range(300):
+                heading = rng.uniform(-math.pi, math.pi)
+                yaw = rng.uniform(-180.0, 180.0)
+                u = np.array([math.cos(heading), math.sin(heading)])
+                reach = (_support_m(target_kind, target.yaw_deg, u) + _support_m(kind, yaw, -u) + TOUCH_GAP_M)
+                xy = tuple(np.asarray(target.position_m) + reach * u)
+                if allowed(xy, kind.footprint_radius_m, others):
+                    objects.append(ObjectSpec(
+                        name=f"touching-{i + 1}", kind=kind.name, position_m=_round(xy),
+                        yaw_deg=round(float(yaw), 2), rgba=colour, distractor=True))
+                    placed.append((*xy, kind.footprint_radius_m))
+                    others.append((*xy, kind.footprint_radius_m))
+                    break
+            else:
+                raise SceneError(scene.name, f"no room for a {kind.name} touching {target.name!r}")
+    for i in range(level.distractors):
+        kind, colour = draw_kind()
+        for _ in range(300):
+            xy = (rng.uniform(*pert.region_x_m), rng.uniform(*pert.region_y_m))
+            yaw = rng.uniform(-180.0, 180.0)
+            if allowed(xy, kind.footprint_radius_m, placed):
+                objects.append(ObjectSpec(
+                    name=f"distractor-{i + 1}", kind=kind.name, position_m=_round(xy), yaw_deg=round(float(yaw), 2),
+                    rgba=colour, distractor=True))
+                placed.append((*xy, kind.footprint_radius_m))
+                break
+        else:
+            raise SceneError(scene.name, f"no room for distractor {i + 1} of {level.distractors}")
+    return scene.model_copy(update={"objects": objects, "seed": seed}, deep=True)
+
+
+def _target_index(scene: Scene, level: PerturbLevel) -> int:
+    """Index of the object touching distractors are put against."""
+    names = [o.name for o in scene.objects]
+    if level.target is not None:
+        if level.target not in names:
+            raise SceneError(scene.name, f"perturbation target {level.target!r} is not in the scene", choices=names)
+        return names.index(level.target)
+    for i, obj in enumerate(scene.objects):
+        if obj.perturb and not obj.resolved_kind().static:
+            return i
+    raise SceneError(scene.name, "touching distractors need a perturbable object to touch")
+
+
+def _support_m(kind: catalog.ObjectKind, yaw_deg: float, direction: np.ndarray) -> float:
+    """How far the footprint of ``kind`` turned by ``yaw_deg`` reaches from its centre along the unit
+    vector ``direction``: a cylinder's radius, else the rectangle's (a mesh's ``footprint_m``)."""
+    if kind.shape == "cylinder":
+        return float(kind.size_m[0])
+    half = np.asarray(kind.size_m[:2] if kind.shape == "box" else kind.footprint_m, dtype=float) / 2.0
+    c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
+    return float(abs(direction @ (c, s)) * half[0] + abs(direction @ (-s, c)) * half[1])
 
 
 def _round(xy) -> tuple[float, float]:
