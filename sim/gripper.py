@@ -42,8 +42,7 @@ class Gripper:
             physicsClientId=client,
         )
         pb.changeConstraint(self._gear, gearRatio=-1.0, maxForce=_GEAR_FORCE_N, erp=0.2, physicsClientId=client)
-        for link in self.links:  # anchored friction: contacts do not creep under a steady load
-            pb.changeDynamics(world.robot, link, frictionAnchor=1, physicsClientId=client)
+        self._anchor(True)  # anchored friction: contacts do not creep under a steady load
         self.target_m = FINGER_TRAVEL_M
         """Current finger joint target (each finger)."""
 
@@ -58,14 +57,27 @@ class Gripper:
             )
 
     def open(self, steps: int | None = None) -> bool:
-        """Open fully, stepping physics until open (or ``steps`` run out); whether the fingers got there."""
+        """Open fully, stepping physics until open (or ``steps`` run out); whether the fingers got there.
+
+        While the fingers open, their anchored friction is switched off (and restored once they are
+        open): an anchor on a pad that also touches an object's edge can otherwise pin the finger in
+        place, and the hand then drags the "released" object away on its retreat.
+        """
         self.command(FINGER_TRAVEL_M, OPEN_SPEED_M_S)
         limit = steps if steps is not None else int(0.8 / self.world.time_step_s)
-        for _ in range(limit):
-            if self.width_m() > 2 * FINGER_TRAVEL_M - 0.002:
-                return True
-            self.world.step()
+        self._anchor(False)
+        try:
+            for _ in range(limit):
+                if self.width_m() > 2 * FINGER_TRAVEL_M - 0.002:
+                    break
+                self.world.step()
+        finally:
+            self._anchor(True)
         return self.width_m() > 2 * FINGER_TRAVEL_M - 0.002
+
+    def _anchor(self, on: bool) -> None:
+        for link in self.links:
+            pb.changeDynamics(self.world.robot, link, frictionAnchor=int(on), physicsClientId=self.world.client)
 
     def close(self, max_s: float = 1.2, settle_steps: int = 24, force_n: float = GRIP_FORCE_N) -> float:
         """Close with force-limited control until the fingers stop (on an object or fully shut).
