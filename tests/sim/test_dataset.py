@@ -1,0 +1,23 @@
+"""Simulator scenes written as labelled PCD files read back with their labels."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pbd.pcd import read_pcd
+from sim.dataset import render_scenes
+
+pytestmark = pytest.mark.sim
+
+
+def test_rendered_scene_round_trips_with_ground_truth_labels(tmp_path):
+    (path,) = render_scenes(["tabletop-two"], [3], tmp_path)
+    assert path == tmp_path / "learn" / "sim-tabletop-two-3.pcd"
+    cloud = read_pcd(path)
+    assert cloud.organised and cloud.shape == (480, 640)
+    labels = set(np.unique(cloud.labels).tolist())
+    assert {1, 20, 30} <= labels, f"expected the table (1) and the two scene objects (20, 30), got {labels}"
+    valid = np.isfinite(cloud.xyz_m).all(axis=-1)
+    table = valid & (cloud.labels == 1)
+    assert np.allclose(np.median(cloud.xyz_m[table][:, 2]), 0.73, atol=0.01), "table points stay in the base frame"
