@@ -40,7 +40,8 @@ DEFAULT_RANKERS = ("random", "agile", "pointwise", "pairwise")
 TRIAL_FIELDS = (
     "object", "role", "family", "pose", "x_m", "y_m", "yaw_deg", "ranker", "success", "stage", "message",
     "candidates", "rank", "skipped_unreachable", "grasp_x_m", "grasp_y_m", "grasp_z_m", "grasp_qx", "grasp_qy",
-    "grasp_qz", "grasp_qw", "m1", "m2", "m3", "m4", "m5", "score", "lift_m", "object_rotation_deg", "seed",
+    "grasp_qz", "grasp_qw", "m1", "m2", "m3", "m4", "m5", "score", "lift_m", "object_rotation_deg",
+    "calibration_error_mm", "calibration_error_deg", "seed",
     "model", "warning", "sim_wall_s",
 )
 TRAINING_FIELDS = ("object", "selection", "x_m", "y_m", "yaw_deg", "candidates", "selected", "tried", "succeeded",
@@ -69,10 +70,15 @@ class BenchConfig:
     seed: int = 0
     selections: int = 4
     """Demonstrator selections per trained object for pairwise."""
-    demo_tries: int = 8
-    """Most grasps the demonstrator executes for one selection."""
-    demo_enough: int = 3
-    """The demonstrator stops trying once this many grasps succeeded, and picks among them."""
+    demo_tries: int = 6
+    """Most candidates the demonstrator tries for one selection."""
+    demo_enough: int = 2
+    """The demonstrator stops once this many candidates succeeded under every check, and picks among them."""
+    demo_checks: int = 2
+    """Calibration errors each candidate the demonstrator tries is executed under."""
+    learners: tuple[str, ...] = ("pairwise",)
+    """Rankers trained from the demonstrator's selections (they need ``for_workspace`` and ``train``);
+    the others are used as installed (``agile`` with its own model)."""
     rig: RigSettings = field(default_factory=RigSettings)
 
     def fingerprint(self) -> dict:
@@ -81,13 +87,13 @@ class BenchConfig:
         rig.pop("plugin_modules")
         rig.pop("load_entry_points")
         return {"seed": self.seed, "selections": self.selections, "demo_tries": self.demo_tries,
-                "demo_enough": self.demo_enough, "rig": json.loads(json.dumps(rig))}
+                "demo_enough": self.demo_enough, "demo_checks": self.demo_checks, "rig": json.loads(json.dumps(rig))}
 
 
 def quick(config: BenchConfig) -> BenchConfig:
     """The ``--quick`` smoke run: the three-object set, two poses, two selections per trained object."""
     return replace(config, objects="quick" if config.objects == "paper" else config.objects,
-                   poses=min(config.poses, 2), selections=min(config.selections, 2), demo_tries=4, demo_enough=2)
+                   poses=min(config.poses, 2), selections=min(config.selections, 2), demo_tries=3, demo_enough=1)
 
 
 @dataclass
@@ -108,14 +114,12 @@ class RunSummary:
 _WORKER: dict = {}
 
 
-def _worker_init(settings: RigSettings, rankers: tuple[str, ...], workspace: str | None) -> None:
+def _worker_init(settings: RigSettings, rankers: tuple[str, ...], learners: tuple[str, ...], workspace: str) -> None:
     rig = TrialRig(settings)
     bound = {}
     for name in rankers:
         ranker = rig.registry.get("ranker", name)
-        if workspace is not None and callable(getattr(ranker, "for_workspace", None)):
-            ranker = ranker.for_workspace(workspace)
-        bound[name] = ranker
+        bound[name] = ranker.for_workspace(workspace) if name in learners else ranker
     _WORKER.update(rig=rig, rankers=bound)
 
 
@@ -152,9 +156,12 @@ def _trial(task: dict) -> dict:
 
 
 def _executed_fields(look, ranking, done) -> dict:
+    shift, turn = look.error
     out = {"success": int(done.outcome.success), "stage": done.outcome.stage, "message": done.outcome.message,
            "candidates": len(look.candidates), "rank": done.rank, "skipped_unreachable": done.skipped,
-           "lift_m": round(float(done.outcome.lift_m), 4)}
+           "lift_m": round(float(done.outcome.lift_m), 4),
+           "calibration_error_mm": round(1000 * float(np.linalg.norm(shift)), 2),
+           "calibration_error_deg": round(float(np.degrees(np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1)))), 2)}
     if done.candidate >= 0:
         grasp = look.candidates[done.candidate]
         q = grasp.quaternion_xyzw()
@@ -175,7 +182,7 @@ def _selection(task: dict) -> dict:
     if look is None or len(look.candidates) < 2:
         return {"task": task, "selected": None, "tried": 0, "succeeded": 0, "candidates": 0 if look is None
                 else len(look.candidates)}
-    chosen, tried, good = rig.demonstrate(look, seed, task["max_tries"], task["enough"])
+    chosen, tried, good = rig.demonstrate(look, seed, task["max_tries"], task["enough"], task["checks"])
     return {"task": task, "selected": chosen, "tried": tried, "succeeded": good, "candidates": len(look.candidates),
             "features": look.context.object_features.tolist(), "metrics": look.context.metrics.tolist()}
 
@@ -288,22 +295,24 @@ def run(config: BenchConfig, progress: Progress = lambda phase, done, total: Non
         log(f"ranker {name!r} skipped: {why}")
 
     workspace = out / "workspace"
-    trainable = [n for n in rankers if callable(getattr(registry.get("ranker", n), "for_workspace", None))
-                 and callable(getattr(registry.get("ranker", n), "train", None))]
-    models: dict[str, str] = {}
+    trainable = [n for n in rankers if n in config.learners]
+    for name in trainable:
+        ranker = registry.get("ranker", name)
+        if not (callable(getattr(ranker, "for_workspace", None)) and callable(getattr(ranker, "train", None))):
+            raise BenchError(f"ranker {name!r} cannot be trained from selections (no for_workspace/train)")
     t0 = time.perf_counter()
     if trainable:
         summary.training = train(config, members, trainable, workspace, progress, log)
-        for name in trainable:
-            models[name] = _model_id(registry.get("ranker", name).for_workspace(workspace))
     summary.timings_s["training"] = time.perf_counter() - t0
+    models = {n: _model_id(registry.get("ranker", n).for_workspace(workspace) if n in trainable
+                           else registry.get("ranker", n)) for n in rankers}
 
     t0 = time.perf_counter()
     trials_path = out / "trials.csv"
     done: dict[tuple[str, int], set[str]] = {}
     for row in read_rows(trials_path):
         if row["ranker"] in models and row["model"] != models[row["ranker"]]:
-            continue  # made with an earlier model: redo
+            continue  # made with another model: redo
         done.setdefault((row["object"], int(row["pose"])), set()).add(row["ranker"])
     poses = trial_poses(config.poses)
     tasks, total = [], len(members) * len(poses)
@@ -320,7 +329,7 @@ def run(config: BenchConfig, progress: Progress = lambda phase, done, total: Non
     appender = _Appender(trials_path, TRIAL_FIELDS)
     try:
         progress("trials", summary.trials_skipped, total)
-        init = (config.rig, tuple(rankers), str(workspace) if trainable else None)
+        init = (config.rig, tuple(rankers), tuple(trainable), str(workspace))
         for k, result in enumerate(_run_tasks(_trial, tasks, init, config.jobs), start=1):
             task, member = result["task"], by_name[result["task"]["object"]]
             pose = task["pose"]
@@ -346,14 +355,14 @@ def train(config: BenchConfig, members: list[Member], trainable: list[str], work
     poses = training_poses(config.selections)
     trained = [m for m in members if m.role == "trained"]
     tasks = [{"object": m.name, "pose": pose, "seed": stable_seed(config.seed, "train", m.name, pose.index),
-              "max_tries": config.demo_tries, "enough": config.demo_enough}
+              "max_tries": config.demo_tries, "enough": config.demo_enough, "checks": config.demo_checks}
              for m in trained for pose in poses if (m.name, f"selection-{pose.index}") not in have]
     total = len(trained) * len(poses)
     added = 0
     appender = _Appender(workspace / "training.csv", TRAINING_FIELDS)
     try:
         progress("demonstrations", total - len(tasks), total)
-        init = (config.rig, (), None)
+        init = (config.rig, (), (), str(workspace))
         for k, result in enumerate(_run_tasks(_selection, tasks, init, config.jobs), start=1):
             task, pose = result["task"], result["task"]["pose"]
             if result["selected"] is not None:

@@ -4,22 +4,31 @@ A trial is an object at a pose. :class:`TrialRig` holds a world (the Fetch, a ta
 the arm and gripper of :mod:`sim.execution`) and the plugins, and for a trial:
 
 1. puts the arm in its tuck pose, the object alone on the table at the pose, and lets it settle;
-2. looks once (the head camera aimed at the object) and segments (``oracle`` by default: the object is
-   alone, so the simulator's mask crops it exactly; ``euclidean`` works too), samples one candidate
-   set (``antipodal``) and computes the metrics and object features once: every ranker ranks *this*
+2. looks once (the head camera aimed at the object, with the structured-light depth noise of
+   :class:`sim.camera.DepthNoise`) and segments (``oracle`` by default: the object is alone, so the
+   simulator's mask crops it exactly; ``euclidean`` works too), samples one candidate set
+   (``antipodal``) and computes the metrics and object features once: every ranker ranks *this*
    candidate set (:class:`Look`);
 3. for each ranker, from the same start state (``SimWorld.saved_state`` restores it), executes the
    ranker's top grasp: the first candidate in its order that the arm can reach (plan found with IK
    before anything moves; the executor's fallback does the same), and records the outcome.
+
+The simulated robot is otherwise perfect: its joints go exactly where they are sent, and its camera
+sees exactly where things are. A real one is off by its camera-to-arm calibration, a few millimetres
+and a degree or so, so grasps that only work when placed exactly (on an edge, at the tip of a handle)
+fail there. Each trial therefore draws one *calibration error*, a rigid offset of the executed grasp
+(translation with ``calibration_error_m`` standard deviation per axis, rotation about the grasp point
+with ``calibration_error_deg`` about a random axis), and applies it to every ranker's grasp alike.
 
 Reproducibility: pybullet is deterministic, a world reused for many trials gives bit-identical
 results (checked), and IK's random restarts are reseeded from the trial's seed and the candidate's
 index before every plan, so a result does not depend on which worker ran the trial or what ran before.
 
 The scripted demonstrator (:meth:`TrialRig.demonstrate`) stands in for the paper's user: among the
-candidates of one look it tries grasps in a seeded random order until it has found a few that lift
-the object (or run out of tries), and picks the one that held the object most steadily (least
-rotation of the object in the hand); that choice, with every candidate's metrics, is one selection.
+candidates of one look it tries grasps in a seeded random order, each under two calibration errors,
+until it has found a few that lift the object every time (or run out of tries), and picks the most
+reliable, then the one that held the object most steadily (least rotation of the object in the hand);
+that choice, with every candidate's metrics, is one selection.
 """
 
 from __future__ import annotations
@@ -31,6 +40,7 @@ from importlib import import_module
 
 import numpy as np
 import pybullet as pb
+from scipy.spatial.transform import Rotation
 
 from pbd import features, metrics
 from pbd.grasp import FETCH_GRIPPER, Grasp
@@ -39,7 +49,7 @@ from pbd.plugins import PluginRegistry, default_registry, make_manager
 from pbd.robot import GraspOutcome
 from pbd.segment import Segment
 from sim import catalog
-from sim.camera import HeadCamera
+from sim.camera import DepthNoise, HeadCamera
 from sim.fetch_model import FINGER_JOINTS
 from sim.world import STOW_POSE, SimWorld
 
@@ -96,6 +106,12 @@ class RigSettings:
     """Extra plugin modules to register (tests); with ``load_entry_points`` the installed ones too."""
     load_entry_points: bool = True
     settle_s: float = 0.5
+    depth_noise: bool = True
+    """Structured-light depth noise on the head camera (seeded per trial)."""
+    calibration_error_m: float = 0.004
+    """Standard deviation, per axis, of the executed grasp's position error (module docstring)."""
+    calibration_error_deg: float = 1.5
+    """Standard deviation of the executed grasp's rotation error."""
 
 
 def make_registry(settings: RigSettings) -> PluginRegistry:
@@ -111,12 +127,20 @@ class Look:
 
     segment: Segment
     context: RankingContext
+    error: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.eye(3))
+    """This trial's calibration error: (translation (3,), rotation (3, 3)) applied to executed grasps."""
     feasible: dict[int, bool] = field(default_factory=dict)
-    """Candidate index -> whether the arm can reach it (cached: the start state is the same)."""
+    """Candidate index -> whether the arm found a plan for it (the start state is the same for all rankers)."""
 
     @property
     def candidates(self) -> list[Grasp]:
         return self.context.candidates
+
+    def executed(self, index: int, error: tuple[np.ndarray, np.ndarray] | None = None) -> Grasp:
+        """Candidate ``index`` as the arm really executes it (with the trial's calibration error, or ``error``)."""
+        grasp = self.candidates[index]
+        shift, turn = self.error if error is None else error
+        return Grasp(grasp.position_m + shift, turn @ grasp.rotation, grasp.width_m, dict(grasp.meta))
 
 
 @dataclass(frozen=True)
@@ -143,12 +167,16 @@ class TrialRig:
         self.settings = settings
         self.world = SimWorld()
         self.world.add_table()
-        width, height = settings.image_px
-        self.camera = HeadCamera(self.world, width_px=width, height_px=height)
+        self.camera = self._camera(seed=0)
         self.manipulator = Manipulator.attach(self.world)
         self.registry = make_registry(settings)
         self.segmenter = self.registry.get("segmenter", settings.segmenter)
         self.sampler = self.registry.get("sampler", settings.sampler)
+
+    def _camera(self, seed: int) -> HeadCamera:
+        width, height = self.settings.image_px
+        noise = DepthNoise(seed=seed) if self.settings.depth_noise else None
+        return HeadCamera(self.world, width_px=width, height_px=height, noise=noise)
 
     def close(self) -> None:
         self.manipulator.close()
@@ -170,6 +198,7 @@ class TrialRig:
         body = self.world.objects[0].body
         lo, hi = pb.getAABB(body, -1, physicsClientId=self.world.client)
         target = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + LOOK_ABOVE_M])
+        self.camera = self._camera(stable_seed(seed, "depth-noise"))
         cloud = self.camera.look(target)
         segmentation = self.segmenter.segment(cloud)
         segment = _target_segment(segmentation.segments, cloud, self.world.objects[0].label)
@@ -179,7 +208,14 @@ class TrialRig:
         env = metrics.environment_points(cloud, segment)
         m = metrics.grasp_metrics(grasps, env, segment.points_m) if grasps else np.zeros((0, 5))
         context = RankingContext(grasps, m, features.object_features(segment), segment, env, seed=seed)
-        return Look(segment, context)
+        return Look(segment, context, self._calibration_error(seed))
+
+    def _calibration_error(self, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        rng = np.random.default_rng(stable_seed(seed, "calibration"))
+        shift = rng.normal(0.0, self.settings.calibration_error_m, size=3)
+        axis = rng.normal(size=3)
+        angle = math.radians(rng.normal(0.0, self.settings.calibration_error_deg))
+        return shift, Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
 
     # ----- executing -----
     def _reseed(self, seed: int) -> None:
@@ -187,17 +223,10 @@ class TrialRig:
         # depend on what was planned before (sim.kinematics.Kinematics has no public reseed yet).
         self.manipulator.kinematics._rng = np.random.default_rng(seed)
 
-    def reachable(self, look: Look, index: int, seed: int) -> bool:
-        if index not in look.feasible:
-            from sim.execution import plan_grasp
-
-            self._reseed(stable_seed(seed, "plan", index))
-            look.feasible[index] = not isinstance(plan_grasp(self.manipulator, look.candidates[index]), str)
-        return look.feasible[index]
-
-    def execute(self, look: Look, index: int, seed: int) -> tuple[GraspOutcome, float]:
-        """Execute candidate ``index`` from the current state, then put the state back; the outcome and
-        the object's rotation (degrees) between rest and the end of the hold."""
+    def execute(self, look: Look, index: int, seed: int, error=None) -> tuple[GraspOutcome, float]:
+        """Execute candidate ``index`` (with the trial's calibration error, or ``error``) from the current
+        state, then put the state back; the outcome and the object's rotation (degrees) between rest
+        and the end of the hold. Stage 'ik' means no plan was found and nothing moved."""
         from sim.execution import execute_grasp
 
         world = self.world
@@ -205,40 +234,60 @@ class TrialRig:
         with world.saved_state():
             before = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)[1]
             self._reseed(stable_seed(seed, "plan", index))
-            outcome = execute_grasp(self.manipulator, look.candidates[index])
+            outcome = execute_grasp(self.manipulator, look.executed(index, error))
             after = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)[1]
         self.manipulator.held = None
         return outcome, _angle_deg(before, after)
 
     def execute_ranking(self, look: Look, ranking: Ranking, seed: int) -> Executed:
-        """The ranker's top reachable grasp, executed (outcome stage 'unreachable' when none is)."""
+        """The ranker's top reachable grasp, executed (outcome stage 'unreachable' when none is).
+
+        A candidate without a plan costs one planning call and is remembered for the other rankers."""
         skipped = 0
         for rank, index in enumerate(ranking.order):
-            if not self.reachable(look, index, seed):
+            if look.feasible.get(index) is False:
                 skipped += 1
                 continue
             outcome, rotation = self.execute(look, index, seed)
+            look.feasible[index] = outcome.stage != "ik"
+            if outcome.stage == "ik":
+                skipped += 1
+                continue
             return Executed(outcome, index, rank, skipped, rotation)
         message = f"none of the {len(look.candidates)} candidates is reachable"
         return Executed(GraspOutcome(False, "unreachable", message), -1, -1, skipped)
 
     # ----- the scripted demonstrator -----
-    def demonstrate(self, look: Look, seed: int, max_tries: int, enough: int) -> tuple[int | None, int, int]:
-        """(chosen candidate or None, grasps tried, grasps that succeeded); see the module docstring."""
+    def demonstrate(self, look: Look, seed: int, max_tries: int, enough: int,
+                    checks: int = 2) -> tuple[int | None, int, int]:
+        """(chosen candidate or None, candidates tried, candidates that succeeded every time).
+
+        Candidates are tried in a seeded random order, each under ``checks`` calibration errors (the
+        trial's and fresh draws), as a user who knows the robot judges whether a grasp works reliably;
+        it stops after ``max_tries`` reachable candidates or once ``enough`` succeeded every time, and
+        picks the candidate with the most successes, then the least rotation of the object in the hand."""
+        errors = [look.error] + [self._calibration_error(stable_seed(seed, "check", c)) for c in range(1, checks)]
         order = np.random.default_rng(seed).permutation(len(look.candidates))
-        tried, good = 0, []
-        for index in order:
-            if tried >= max_tries or len(good) >= enough:
+        tried, scored = 0, []
+        for index in (int(i) for i in order):
+            if tried >= max_tries or sum(n == checks for n, _, _ in scored) >= enough:
                 break
-            if not self.reachable(look, int(index), seed):
+            successes, rotations = 0, []
+            for c, error in enumerate(errors):
+                outcome, rotation = self.execute(look, index, stable_seed(seed, c), error)
+                if outcome.stage == "ik":
+                    break
+                successes += int(outcome.success)
+                rotations.append(rotation if outcome.success else 180.0)
+            if not rotations:
                 continue
             tried += 1
-            outcome, rotation = self.execute(look, int(index), seed)
-            if outcome.success:
-                good.append((rotation, int(index)))
-        if not good:
+            if successes:
+                scored.append((successes, float(np.mean(rotations)), index))
+        if not scored:
             return None, tried, 0
-        return min(good)[1], tried, len(good)
+        best = max(scored, key=lambda t: (t[0], -t[1]))
+        return best[2], tried, sum(n == checks for n, _, _ in scored)
 
 
 def _target_segment(segments: list[Segment], cloud, label: int) -> Segment | None:

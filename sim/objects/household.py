@@ -112,7 +112,7 @@ OBJECTS: list[BenchObject] = [
     BenchObject(compound("pill-bottle", _pill_bottle(), 0.6, "a small pill bottle with a white cap"),
                 "trained", "bottle"),
     BenchObject(compound("spice-jar", _spice_jar(), 0.5, "a glass spice jar with a black lid"), "trained", "jar"),
-    BenchObject(compound("dish-soap", _dish_soap(), 0.5, "a flat dish-soap bottle, 3.5 x 6.5 x 17 cm"),
+    BenchObject(compound("dish-soap", _dish_soap(), 0.5, "a flat dish-soap bottle, a 3.5 x 6.5 x 17 cm body and a cap"),
                 "trained", "bottle"),
     BenchObject(compound("sponge", [P.box((0.11, 0.07, 0.04), 0.02, (0.0, 0.0, 0.02), (0.95, 0.85, 0.2, 1.0))],
                          1.1, "a kitchen sponge lying flat"), "trained", "sponge"),

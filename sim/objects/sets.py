@@ -157,7 +157,8 @@ def _translate(exc: ValidationError, data: dict, positions: SourceMap) -> Object
     errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
     err = errors[0]
     loc = tuple(err["loc"])
-    model: type[BaseModel] = SetEntry if len(loc) >= 2 and loc[0] == "objects" and isinstance(loc[1], int) else ObjectSet
+    in_entry = len(loc) >= 2 and loc[0] == "objects" and isinstance(loc[1], int)
+    model: type[BaseModel] = SetEntry if in_entry else ObjectSet
     where = next((str(v) for v in reversed(loc) if isinstance(v, str)), "(top level)")
     if err["type"] == "extra_forbidden":
         line, column = positions.key(loc) or (None, None)
