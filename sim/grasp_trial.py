@@ -127,10 +127,10 @@ class Look:
 
     segment: Segment
     context: RankingContext
-    error: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.eye(3))
-    """This trial's calibration error: (translation (3,), rotation (3, 3)) applied to executed grasps."""
     feasible: dict[int, bool] = field(default_factory=dict)
     """Candidate index -> whether the arm found a plan for it (the start state is the same for all rankers)."""
+    error: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.eye(3))
+    """This trial's calibration error: (translation (3,), rotation (3, 3)) applied to executed grasps."""
 
     @property
     def candidates(self) -> list[Grasp]:
@@ -208,7 +208,7 @@ class TrialRig:
         env = metrics.environment_points(cloud, segment)
         m = metrics.grasp_metrics(grasps, env, segment.points_m) if grasps else np.zeros((0, 5))
         context = RankingContext(grasps, m, features.object_features(segment), segment, env, seed=seed)
-        return Look(segment, context, self._calibration_error(seed))
+        return Look(segment, context, error=self._calibration_error(seed))
 
     def _calibration_error(self, seed: int) -> tuple[np.ndarray, np.ndarray]:
         rng = np.random.default_rng(stable_seed(seed, "calibration"))
@@ -222,6 +222,15 @@ class TrialRig:
         # IK's random restarts draw from the kinematics copy's generator; reseed it so a plan does not
         # depend on what was planned before (sim.kinematics.Kinematics has no public reseed yet).
         self.manipulator.kinematics._rng = np.random.default_rng(seed)
+
+    def reachable(self, look: Look, index: int, seed: int) -> bool:
+        """Whether the arm finds a plan for candidate ``index`` (as executed); nothing moves. Cached."""
+        if index not in look.feasible:
+            from sim.execution import plan_grasp
+
+            self._reseed(stable_seed(seed, "plan", index))
+            look.feasible[index] = not isinstance(plan_grasp(self.manipulator, look.executed(index)), str)
+        return look.feasible[index]
 
     def execute(self, look: Look, index: int, seed: int, error=None) -> tuple[GraspOutcome, float]:
         """Execute candidate ``index`` (with the trial's calibration error, or ``error``) from the current
