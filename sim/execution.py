@@ -34,18 +34,19 @@ from sim.motion import Arm
 from sim.planning import FINGERTIP_M
 from sim.world import SimWorld
 
-APPROACH_SPEED_M_S = 0.06
-"""Mean hand speed of the last 0.1 m to the grasp and of the descent before a release."""
-MOVE_SPEED_M_S = 0.12
-"""Mean hand speed of the other straight-line moves (descents, lifts, carries, retreats)."""
+APPROACH_SPEED_M_S = 0.08
+"""Cruise speed of the hand over the last 0.1 m to the grasp and in the descent before a release."""
+MOVE_SPEED_M_S = 0.15
+"""Cruise speed of the hand in the other straight-line moves (descents, lifts, carries, retreats)."""
 LIFT_M = 0.12
 HOLD_S = 1.0
 MIN_LIFT_M = 0.05
 """A grasp counts when the object is at least this far above where it rested after the hold."""
 CARRY_ABOVE_M = 0.10
 """The carry ends this far above the release pose; the rest is a slow straight descent."""
-CARRY_JOINT_SPEED_RAD_S = 0.6
-"""Peak joint speed of a joint-space carry (slower than an empty arm's, so the object does not swing)."""
+CARRY_SPEED_FRACTION = 0.4
+"""Share of the joints' speed limits in a joint-space carry (slower than an empty arm, so the object
+does not swing)."""
 RETREAT_M = 0.10
 IK_SOLUTIONS_TRIED = 3
 """Different arm configurations tried for a pre-grasp or release pose before giving up."""
@@ -193,7 +194,7 @@ def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
     carry, lower, release = plan
     for kind, path in carry:
         if kind == "travel":
-            arm.travel(path, speed_rad_s=CARRY_JOINT_SPEED_RAD_S)
+            arm.travel(path, speed_fraction=CARRY_SPEED_FRACTION)
         elif len(path) > 1:
             arm.run_line(path, MOVE_SPEED_M_S)
     if gripper.held_body() != body:

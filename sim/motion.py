@@ -1,7 +1,7 @@
 """Arm motion on the simulated Fetch: joint-space and straight-line paths, executed with physics running.
 
-Every path (planned by :mod:`sim.planning`) is time-parametrised with a quintic (minimum-jerk)
-profile, so it starts and ends at rest, and followed by position control of the seven arm joints at
+Every path (planned by :mod:`sim.planning`) is time-parametrised as one trapezoid in velocity with
+half-cosine ramps, so it starts and ends at rest without a jolt, and followed by position control of the seven arm joints at
 their URDF effort limits, each physics step given the path's position *and* velocity. With the
 velocity feed-forward the hand lags the path by about one step (a millimetre or two at speed) and sits
 exactly on the goal when the profile ends; there is no sag under gravity or a held object. Because
@@ -23,19 +23,36 @@ from sim.kinematics import Kinematics, Pose, pose_error
 from sim.planning import Planner
 from sim.world import SimWorld
 
-JOINT_SPEED_RAD_S = 1.2
-"""Peak joint speed of travel moves (the Fetch's limits are 1.26 to 2.27 rad/s)."""
+JOINT_SPEED_FRACTION = 0.8
+"""Travel moves run each joint at up to this share of its URDF velocity limit (1.26 to 2.27 rad/s)."""
+RAMP_S = 0.3
+"""Time to speed up to cruise (and to slow down at the end), along a half cosine."""
+MIN_MOVE_S = 0.1
 REACHED_M = 0.004
 REACHED_RAD = np.radians(2.0)
 """Forward-kinematics check after a move: the hand is within this of where it was sent."""
 _POSITION_GAIN = 0.5
-_PEAK_OVER_MEAN = 1.875
-"""Peak over mean speed of the quintic profile."""
+_DAMPING_SHARE = 0.6
+"""At most this share of a joint's effort limit goes into overcoming its viscous damping."""
 
 
-def _quintic(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Minimum-jerk profile: position and derivative (both over the unit interval)."""
-    return s**3 * (10 - 15 * s + 6 * s**2), 30 * s**2 * (1 - s) ** 2
+def _profile(t_s: float, total_s: float, ramp_s: float) -> tuple[float, float]:
+    """Share of the path done at ``t_s`` and its rate (1/s): a trapezoid in velocity whose ramps are
+    half cosines, so the arm starts and stops without a jolt."""
+    ramp = min(ramp_s, total_s / 2)
+    peak = 1.0 / (total_s - ramp)
+    t = min(max(t_s, 0.0), total_s)
+    if t > total_s - ramp:  # mirror of the start
+        done, rate = _profile(total_s - t, total_s, ramp_s)
+        return 1.0 - done, rate
+    if t < ramp:
+        return peak * (t / 2 - ramp / (2 * np.pi) * np.sin(np.pi * t / ramp)), peak * (1 - np.cos(np.pi * t / ramp)) / 2
+    return peak * (ramp / 2 + t - ramp), peak
+
+
+def _duration_s(cruise_s: float) -> float:
+    """Total time of a profile whose cruise, at full speed, would cover the path in ``cruise_s``."""
+    return max(cruise_s + RAMP_S if cruise_s >= RAMP_S else 2 * cruise_s, MIN_MOVE_S)
 
 
 class Arm:
@@ -45,7 +62,12 @@ class Arm:
         self.world = world
         self.kinematics = kinematics
         self.joints = [world.joint_index(name) for name in ARM_JOINTS]
-        self.efforts = [pb.getJointInfo(world.robot, j, physicsClientId=world.client)[10] for j in self.joints]
+        infos = [pb.getJointInfo(world.robot, j, physicsClientId=world.client) for j in self.joints]
+        self.efforts = [info[10] for info in infos]
+        damping = np.array([max(info[6], 1e-6) for info in infos])
+        self.speed_limits = np.minimum([info[11] for info in infos], _DAMPING_SHARE * np.array(self.efforts) / damping)
+        """Speed limits of the arm joints, rad/s: the URDF's, or less where the joint's damping would
+        eat most of its effort limit (the wrist roll: 7.36 N m against 5 N m s/rad)."""
         self.planner = Planner(world, kinematics)
         self.steps_run = 0
         """Physics steps run by this arm's moves (for timing reports)."""
@@ -59,25 +81,40 @@ class Arm:
         """Actual gripper_link pose in the simulated world."""
         return Pose(*self.world.link_pose(GRIPPER_LINK))
 
-    def reached(self, goal: Pose, tolerance_m: float = REACHED_M, tolerance_rad: float = REACHED_RAD) -> bool:
-        distance, angle = pose_error(self.hand_pose(), goal)
-        return distance <= tolerance_m and angle <= tolerance_rad
+    def reached(
+        self, goal: Pose, tolerance_m: float = REACHED_M, tolerance_rad: float = REACHED_RAD, wait_s: float = 0.25,
+    ) -> bool:
+        """Forward-kinematics check: whether the hand is at ``goal``, giving the arm up to ``wait_s``
+        of physics to settle there after a fast move."""
+        for _ in range(int(wait_s / self.world.time_step_s) + 1):
+            distance, angle = pose_error(self.hand_pose(), goal)
+            if distance <= tolerance_m and angle <= tolerance_rad:
+                return True
+            self.world.step()
+            self.steps_run += 1
+        return False
 
     # ----- motion -----
-    def travel(self, path: list[np.ndarray], speed_rad_s: float = JOINT_SPEED_RAD_S) -> None:
-        """Run a joint-space path (from :meth:`sim.planning.Planner.travel_path`), each leg a quintic
-        move whose fastest joint peaks at ``speed_rad_s``."""
+    def travel(self, path: list[np.ndarray], speed_fraction: float = JOINT_SPEED_FRACTION) -> None:
+        """Run a joint-space path (from :meth:`sim.planning.Planner.travel_path`), each joint at most
+        ``speed_fraction`` of its velocity limit. The arm comes to rest at every via point: swept at
+        speed, a corner would be cut, and the checked straight legs would not be what the arm did."""
+        limits = self.speed_limits * speed_fraction
         for a, b in zip(path[:-1], path[1:]):
-            self.follow([a, b], duration_s=_PEAK_OVER_MEAN * float(np.abs(b - a).max()) / speed_rad_s)
+            self.follow([a, b], [float(np.max(np.abs(b - a) / limits))])
 
     def run_line(self, path: list[np.ndarray], speed_m_s: float, stop: Callable[[], bool] | None = None) -> bool:
-        """Run a straight-line path (from :meth:`sim.planning.Planner.line`) at a mean hand speed of
-        ``speed_m_s``, slower where a joint would peak above JOINT_SPEED_RAD_S; ``stop`` as in :meth:`follow`."""
+        """Run a straight-line path (from :meth:`sim.planning.Planner.line`) with the hand cruising at
+        ``speed_m_s``, slower where a joint would pass JOINT_SPEED_FRACTION of its limit; ``stop`` as
+        in :meth:`follow`."""
         kin = self.kinematics
-        length = float(np.linalg.norm(kin.forward(path[-1]).position_m - kin.forward(path[0]).position_m))
-        joint_rad = float(np.abs(np.diff(np.stack(path), axis=0)).sum(axis=0).max())
-        duration = max(length / speed_m_s, _PEAK_OVER_MEAN * joint_rad / JOINT_SPEED_RAD_S, 0.05)
-        return self.follow(path, duration_s=duration, stop=stop)
+        positions = [kin.forward(q).position_m for q in path]
+        limits = self.speed_limits * JOINT_SPEED_FRACTION
+        times = [
+            max(float(np.linalg.norm(pb_ - pa)) / speed_m_s, float(np.max(np.abs(qb - qa) / limits)))
+            for pa, pb_, qa, qb in zip(positions[:-1], positions[1:], path[:-1], path[1:])
+        ]
+        return self.follow(path, times, stop=stop)
 
     def move_line(self, goal: Pose, speed_m_s: float, what: str = "move", check: bool = True) -> None:
         """Plan and run a straight line to ``goal``: UnreachableError before any motion when the line
@@ -91,26 +128,30 @@ class Arm:
             raise MotionError(what, f"the hand stopped {distance * 1000:.0f} mm and {np.degrees(angle):.1f} deg from the goal")
 
     def follow(
-        self, waypoints: list[np.ndarray], duration_s: float, settle_steps: int = 4,
+        self, waypoints: list[np.ndarray], segment_s: list[float], settle_steps: int = 4,
         stop: Callable[[], bool] | None = None,
     ) -> bool:
-        """Drive the arm along the waypoints (uniformly spaced in the path parameter) in ``duration_s``.
+        """Drive the arm through ``waypoints``, segment k taking ``segment_s[k]`` at cruise speed, the
+        whole path under one speed profile (:func:`_profile`).
 
         ``stop`` is asked after every physics step; when it answers True the arm holds where it is and
         the move ends early. Returns whether the path ran to its end.
         """
         dt = self.world.time_step_s
         points = np.stack(waypoints)
-        segments = len(points) - 1
-        n = max(2, int(np.ceil(duration_s / dt)))
+        times = np.maximum(np.asarray(segment_s, dtype=float), 1e-9)
+        starts = np.concatenate([[0.0], np.cumsum(times)])
+        cruise = float(starts[-1])
+        total = _duration_s(cruise)
+        n = max(1, int(np.ceil(total / dt)))
         final, completed = points[-1], True
         for i in range(1, n + 1):
-            s, ds = _quintic(np.array(i / n))
-            u = float(s) * segments
-            k = min(int(u), segments - 1)
-            q = points[k] + (u - k) * (points[k + 1] - points[k])
-            v = (points[k + 1] - points[k]) * segments * float(ds) / duration_s
-            self._command(q, v)
+            done, rate = _profile(i * dt, total, RAMP_S)
+            at = done * cruise
+            k = min(int(np.searchsorted(starts, at, side="right")) - 1, len(times) - 1)
+            step = (points[k + 1] - points[k]) / times[k]
+            q = points[k] + (at - starts[k]) * step
+            self._command(q, step * rate * cruise)
             self.world.step()
             self.steps_run += 1
             if stop is not None and stop():
