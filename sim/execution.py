@@ -29,9 +29,8 @@ from pbd.grasp import FETCH_GRIPPER, Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
 from sim.fetch_model import TORSO_JOINT
 from sim.gripper import Gripper
-from sim.kinematics import READY_Q, Kinematics, Pose
+from sim.kinematics import Kinematics, Pose
 from sim.motion import Arm
-from sim.planning import FINGERTIP_M
 from sim.world import SimWorld
 
 APPROACH_SPEED_M_S = 0.08
@@ -265,7 +264,8 @@ def _retreat_path(m: Manipulator) -> list[np.ndarray] | None:
     shorter way back."""
     hand = m.arm.hand_pose()
     back, up = -hand.rotation[:, 0], np.array([0.0, 0.0, 1.0])
-    for direction, distance in ((back, RETREAT_M), (up, RETREAT_M), (_unit(back + up), RETREAT_M), (back, RETREAT_M / 2)):
+    options = ((back, RETREAT_M), (up, RETREAT_M), (_unit(back + up), RETREAT_M), (back, RETREAT_M / 2))
+    for direction, distance in options:
         path = m.arm.planner.line(m.arm.q(), Pose(hand.position_m + distance * direction, hand.rotation))
         if path is not None:
             return path

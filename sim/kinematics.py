@@ -8,10 +8,15 @@ Solving: pybullet's ``calculateInverseKinematics`` is centimetres off in one cal
 (reset to its answer, call again) converged on fewer than half of the table-top poses we tried: it
 spends the torso and finger joints on the error and ignores the arm's limits. Here the iteration is a
 damped least-squares step on the seven arm columns of pybullet's own Jacobian
-(``calculateJacobian``), followed each time by ``resetJointState`` and a forward-kinematics check:
-the torso stays at its height, limits are clamped on every step, and it converges to well under a
-millimetre and a tenth of a degree in about 10 to 30 iterations (a few milliseconds). Poses it cannot
-reach from the seed are retried from a fixed list of other seeds, then from seeded random ones.
+(``calculateJacobian``), with a null-space pull away from the joint limits, followed each time by
+``resetJointState`` and a forward-kinematics check: the torso stays at its height, limits are clamped
+on every step, and it converges to under 0.2 mm and 0.1 degree in about 10 to 30 iterations (a few
+milliseconds). Poses it cannot reach from the seed are retried from a fixed list of other seeds, then
+from seeded random ones (:meth:`Kinematics.reseed`).
+
+The same client checks the arm (and a box carried in the hand) against axis-aligned boxes standing
+for the table and the objects (:meth:`Kinematics.set_obstacles`, :meth:`Kinematics.collisions`); the
+planner in :mod:`sim.planning` uses it.
 
 All poses are those of ``gripper_link`` in the robot's base frame (the model's root, ``base0``,
 coincides with ``base_link``).
@@ -198,12 +203,15 @@ class Kinematics:
         zeros = [0.0] * len(self._movable)
         for _ in range(_MAX_ITERATIONS):
             pose = self._pose()
-            error = np.concatenate([target.position_m - pose.position_m, _rotation_vector(target.rotation @ pose.rotation.T)])
+            turn = _rotation_vector(target.rotation @ pose.rotation.T)
+            error = np.concatenate([target.position_m - pose.position_m, turn])
             distance, angle = np.linalg.norm(error[:3]), np.linalg.norm(error[3:])
             if distance < _CONVERGED_M and angle < _CONVERGED_RAD:
                 break
             full = [s[0] for s in pb.getJointStates(self.body, self._movable, physicsClientId=self.client)]
-            linear, angular = pb.calculateJacobian(self.body, self._ee, [0.0, 0.0, 0.0], full, zeros, zeros, physicsClientId=self.client)
+            linear, angular = pb.calculateJacobian(
+                self.body, self._ee, [0.0, 0.0, 0.0], full, zeros, zeros, physicsClientId=self.client
+            )
             jac = np.vstack([np.asarray(linear), np.asarray(angular)])[:, self._columns]
             pseudo = jac.T @ np.linalg.inv(jac @ jac.T + _DAMPING**2 * np.eye(6))
             step = pseudo @ error + (np.eye(len(q)) - pseudo @ jac) @ self._centring(q)
@@ -253,7 +261,9 @@ class Kinematics:
             self._held = pb.createMultiBody(0, shape, physicsClientId=self.client)
             self._held_in_hand = in_hand
 
-    def collisions(self, q: Sequence[float], margin_m: float = 0.0, obstacles: Sequence[int] | None = None) -> set[tuple[str, int]]:
+    def collisions(
+        self, q: Sequence[float], margin_m: float = 0.0, obstacles: Sequence[int] | None = None,
+    ) -> set[tuple[str, int]]:
         """(link name, obstacle index) pairs closer than ``margin_m`` with the arm at ``q``. The arm's
         links (shoulder onwards, hand and fingers) are checked, and the attached box as 'held'.
         ``obstacles`` limits the check to those indices into the list given to :meth:`set_obstacles`."""

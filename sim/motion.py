@@ -1,13 +1,13 @@
 """Arm motion on the simulated Fetch: joint-space and straight-line paths, executed with physics running.
 
-Every path (planned by :mod:`sim.planning`) is time-parametrised as one trapezoid in velocity with
-half-cosine ramps, so it starts and ends at rest without a jolt, and followed by position control of the seven arm joints at
-their URDF effort limits, each physics step given the path's position *and* velocity. With the
-velocity feed-forward the hand lags the path by about one step (a millimetre or two at speed) and sits
-exactly on the goal when the profile ends; there is no sag under gravity or a held object. Because
-the arm is driven, not teleported, it is stopped by what it hits instead of passing through it, and a
-held object is carried by the fingers' friction, like a real one. After a move, a forward-kinematics
-check (:meth:`Arm.reached`) tells whether the hand got where it was sent.
+Every path (planned by :mod:`sim.planning`) is time-parametrised as a trapezoid in velocity with
+half-cosine ramps, so it starts and ends at rest without a jolt, and followed by position control of
+the seven arm joints at their URDF effort limits, each physics step given the path's position *and*
+velocity. With the velocity feed-forward the hand lags the path by about one step (a millimetre or two
+at speed) and sits on the goal when the profile ends; there is no sag under gravity or a held object.
+Because the arm is driven, not teleported, it is stopped by what it hits instead of passing through
+it, and a held object is carried by the fingers' friction, like a real one. After a move, a
+forward-kinematics check (:meth:`Arm.reached`) tells whether the hand got where it was sent.
 """
 
 from __future__ import annotations
@@ -125,7 +125,9 @@ class Arm:
         self.run_line(path, speed_m_s)
         if check and not self.reached(goal):
             distance, angle = pose_error(self.hand_pose(), goal)
-            raise MotionError(what, f"the hand stopped {distance * 1000:.0f} mm and {np.degrees(angle):.1f} deg from the goal")
+            raise MotionError(
+                what, f"the hand stopped {distance * 1000:.0f} mm and {np.degrees(angle):.1f} deg from the goal"
+            )
 
     def follow(
         self, waypoints: list[np.ndarray], segment_s: list[float], settle_steps: int = 4,

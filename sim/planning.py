@@ -78,7 +78,9 @@ class Planner:
     def collides(self, q: np.ndarray, margin_m: float, ignore: tuple[int, ...] = ()) -> bool:
         return bool(self.kinematics.collisions(q, margin_m, self.obstacle_indices(ignore)))
 
-    def clears(self, waypoints: list[np.ndarray], margin_m: float = TRAVEL_MARGIN_M, ignore: tuple[int, ...] = ()) -> bool:
+    def clears(
+        self, waypoints: list[np.ndarray], margin_m: float = TRAVEL_MARGIN_M, ignore: tuple[int, ...] = (),
+    ) -> bool:
         """Whether the arm stays ``margin_m`` away from the obstacles (except ``ignore``) along the
         joint-space path through ``waypoints``, sampled every 0.1 rad."""
         indices = self.obstacle_indices(ignore)

@@ -46,7 +46,9 @@ class SimRobot:
         """
         if isinstance(target, str):
             if target != "table":
-                raise RobotError(f"unknown look target {target!r}; use one of {list(LOOK_TARGETS)} or a point [x, y, z]")
+                raise RobotError(
+                    f"unknown look target {target!r}; use one of {list(LOOK_TARGETS)} or a point [x, y, z]"
+                )
             table = self.world.table
             if table is None:
                 raise RobotError("look target 'table': the scene has no table")
@@ -63,9 +65,8 @@ class SimRobot:
         approach, which grasp execution also accepts)."""
         kin = self.manipulator.kinematics
         rotation = np.asarray(rotation, dtype=float)
-        return any(
-            kin.solve(position_m, r, seed=READY_Q) is not None for r in (rotation, rotation @ np.diag([1.0, -1.0, -1.0]))
-        )
+        turned = rotation @ np.diag([1.0, -1.0, -1.0])
+        return any(kin.solve(position_m, r, seed=READY_Q) is not None for r in (rotation, turned))
 
     def move_arm(self, position_m: np.ndarray, rotation: np.ndarray) -> None:
         """Travel clear of the table to the pose; UnreachableError (no IK or no clear route, nothing
