@@ -136,3 +136,74 @@ def test_registered_under_its_name():
     segmenter = registry.get("segmenter", "euclidean")
     assert isinstance(segmenter, EuclideanSegmenter), "expected the euclidean segmenter under 'euclidean'"
     assert segmenter.cluster_tolerance_m == 0.02 and segmenter.min_cluster_points == 200, "expected PbD+A defaults"
+
+
+def brute_force_components(points, tolerance):
+    """Connected components of the graph joining every two points within ``tolerance`` (PCL's definition)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(points).query_pairs(tolerance, output_type="ndarray")
+    n = len(points)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
+
+
+def same_partition(a, b):
+    joint = np.unique(np.stack([a, b], axis=1), axis=0)
+    return len(joint) == len(np.unique(a)) == len(np.unique(b))
+
+
+@pytest.mark.parametrize("voxel_m", [0.004, 0.0075, 0.01, 0.0115])
+def test_clusters_are_exactly_pcl_euclidean_clusters(voxel_m):
+    rng = np.random.default_rng(1)
+    blobs = [rng.normal(centre, 0.012, (400, 3)) for centre in rng.uniform(0.0, 0.3, (12, 3))]
+    chains = [np.linspace(start, start + rng.uniform(-0.2, 0.2, 3), 14) for start in rng.uniform(0.0, 0.3, (6, 3))]
+    sparse = rng.uniform(0.0, 0.3, (600, 3))  # specks 1-3 cm apart: some join, some do not
+    points = np.vstack(blobs + chains + [sparse])
+    labels = segment_euclidean.euclidean_clusters(points, 0.02, voxel_m)
+    truth = brute_force_components(points, 0.02)
+    assert same_partition(labels, truth), f"expected the exact components of the 2 cm graph with voxel_m {voxel_m}"
+
+
+def test_a_bridge_between_points_that_represent_no_voxel_still_joins():
+    # voxel 1 cm: the left voxel's first point is at x = 0.001, its last at x = 0.0095; the right
+    # patch starts 1.9 cm further, 2.85 cm from the left representative: one cluster, as in PCL
+    left = np.array([[0.001, 0.005, 0.005], [0.004, 0.005, 0.005], [0.0095, 0.005, 0.005]])
+    right = np.array([[0.0285, 0.005, 0.005], [0.031, 0.005, 0.005]])
+    labels = segment_euclidean.euclidean_clusters(np.vstack([left, right]), 0.02, 0.01)
+    assert len(np.unique(labels)) == 1, f"expected one cluster across a 1.9 cm gap, got labels {labels.tolist()}"
+    apart = segment_euclidean.euclidean_clusters(np.vstack([left, right + [0.002, 0, 0]]), 0.02, 0.01)
+    assert len(np.unique(apart)) == 2, "expected two clusters across a 2.1 cm gap"
+
+
+def test_a_voxel_wider_than_the_tolerance_allows_is_refused():
+    with pytest.raises(ValueError, match="voxel_m"):
+        EuclideanSegmenter(voxel_m=0.012)
+
+
+def test_a_cluster_above_the_maximum_is_dropped_not_split():
+    big = ((0.80, 0.20), (0.10, 0.16, 0.12))
+    cloud, truth = tabletop([big, BOX_B])
+    big_size = len(truth[0])
+    result = EuclideanSegmenter(max_cluster_points=big_size // 2).segment(cloud)
+    got = len(result.segments)
+    assert got == 1, f"expected only the small box (the big one is dropped), got {got}"
+    assert set(result.segments[0].indices.tolist()) <= set(truth[1].tolist()), "expected the segment to be box B"
+    assert result.meta["dropped_large_clusters"] == 1, "expected the big box counted as a dropped cluster"
+
+
+def test_objects_on_a_table_patch_cut_off_from_the_rest_are_kept():
+    # the table seen in two patches 10 cm apart (an occluded strip between them): rail_segmentation does
+    # not crop to the table's extent, so a box on the smaller patch is an object too
+    table_a = grid([0.4, -0.5, TABLE_Z], [1.0, 0.5, TABLE_Z], 0.008)
+    table_b = grid([1.1, -0.5, TABLE_Z], [1.4, 0.5, TABLE_Z], 0.008)
+    box = box_on_table((1.25, 0.0), (0.08, 0.08, 0.06))
+    xyz = np.vstack([table_a, table_b, box]).astype(np.float32)
+    cloud = PointCloud(xyz_m=xyz, rgb=np.full((len(xyz), 3), 128, np.uint8))
+    result = EuclideanSegmenter().segment(cloud)
+    assert len(result.segments) == 1, f"expected the box on the far patch as a segment, got {len(result.segments)}"
+    assert result.meta["table_hull"] is False, "expected no crop to the table's extent by default"
+    cropped = EuclideanSegmenter(crop_to_table=True).segment(cloud)
+    assert cropped.segments == [], "expected crop_to_table to keep only what stands on the largest table patch"
