@@ -20,6 +20,7 @@ sigmoid is fitted on a 3-fold split.
 from __future__ import annotations
 
 import hashlib
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -217,7 +218,8 @@ def train_from_labels(labels_path: Path, model_path: Path, folds: int = DEFAULT_
     fit_s = time.perf_counter() - t0
     objects = sorted(set(data.objects.tolist()))
     header = make_header(
-        labels_file=str(labels_path), labels_sha256=_sha256(labels_path), labels_settings=data.meta.get("settings"),
+        labels_file=str(labels_path), labels_sha256=_sha256(labels_path),
+        labels_created_at=data.meta.get("created_at"), labels_settings=json.loads(data.meta.get("settings") or "null"),
         n_rows=len(data.y), n_successes=successes, n_sampler_rows=n_sampler,
         n_sampler_successes=int(data.y[data.origins == "sampler"].sum()), n_looks=data.n_looks, objects=objects,
         svm={"kernel": "poly", "degree": svm_module.DEGREE, "C": svm_module.C, "coef0": svm_module.COEF0,
