@@ -207,7 +207,7 @@ class EuclideanSegmenter:
         )
         if plane is None:
             return Segmentation([], meta={"warning": "no table plane found"})
-        plane = orient_plane(plane, up=(0.0, 0.0, 1.0)) if in_base else orient_plane(plane, toward_m=np.zeros(3))
+        plane = orient_plane(plane, up=(0.0, 0.0, 1.0)) if in_base else orient_plane(plane, toward_m=_sensor_position(cloud))
         heights = plane_distances(plane, points)
         inliers = np.abs(heights) <= self.plane_threshold_m
         plane = orient_plane(fit_plane(points[inliers]), up=plane[:3])
@@ -278,3 +278,12 @@ def _inside(hull: ConvexHull, points_2d: np.ndarray, margin_m: float = 0.01) -> 
 @hookimpl
 def pbd_segmenters():
     return [EuclideanSegmenter()]
+
+
+def _sensor_position(cloud) -> np.ndarray:
+    """Where the sensor is in the cloud's frame: the camera pose if known, else a PCD file's VIEWPOINT
+    (the origin for mOSD's camera-frame clouds; the camera for scenes the simulator wrote in its base frame)."""
+    if cloud.camera is not None:
+        return cloud.camera.base_from_camera[:3, 3]
+    viewpoint = cloud.meta.get("viewpoint")
+    return np.asarray(viewpoint[:3], dtype=np.float64) if viewpoint else np.zeros(3)

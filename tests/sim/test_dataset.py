@@ -21,3 +21,13 @@ def test_rendered_scene_round_trips_with_ground_truth_labels(tmp_path):
     valid = np.isfinite(cloud.xyz_m).all(axis=-1)
     table = valid & (cloud.labels == 1)
     assert np.allclose(np.median(cloud.xyz_m[table][:, 2]), 0.73, atol=0.01), "table points stay in the base frame"
+
+
+def test_euclidean_finds_the_objects_of_a_scene_read_back_from_pcd(tmp_path):
+    # The file holds base-frame points with the camera as VIEWPOINT: the table normal must point at it.
+    from plugins.segment_euclidean import EuclideanSegmenter
+
+    (path,) = render_scenes(["tabletop-two"], [0], tmp_path)
+    segmentation = EuclideanSegmenter().segment(read_pcd(path))
+    assert len(segmentation.segments) >= 2, "expected the box and the can (and any distractors)"
+    assert segmentation.table_plane[2] > 0.99, f"expected an upward table normal, got {segmentation.table_plane}"
