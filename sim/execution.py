@@ -41,6 +41,8 @@ LIFT_M = 0.12
 HOLD_S = 1.0
 MIN_LIFT_M = 0.05
 """A grasp counts when the object is at least this far above where it rested after the hold."""
+MIN_WIDTH_M = 0.003
+"""Fingers closed tighter than this hold nothing, even when both touch an object (say, its top)."""
 CARRY_ABOVE_M = 0.10
 """The carry ends this far above the release pose; the rest is a slow straight descent."""
 CARRY_SPEED_FRACTION = 0.4
@@ -158,7 +160,7 @@ def execute_grasp(m: Manipulator, grasp: Grasp) -> GraspOutcome:
         return outcome(False, "approach", "the hand was stopped short of the grasp pose (a collision)")
     width = gripper.close()
     body = gripper.held_body()
-    if body is None:
+    if body is None or width < MIN_WIDTH_M:
         return outcome(False, "close", f"nothing between both fingers (closed to {width * 1000:.0f} mm)")
     arm.run_line(plan.lift, MOVE_SPEED_M_S)
     _wait(m, HOLD_S)
