@@ -25,8 +25,8 @@ def pbd_add_commands(commands, bench):
                    help="comma-separated rankers; those not installed are skipped and reported")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     p.add_argument("--quick", action="store_true", help="smoke run: the quick set, 2 poses, 2 selections per object")
-    p.add_argument("--out", type=Path, default=Path("bench-results/grasp"), metavar="DIR",
-                   help="results folder; a rerun resumes what is there (default: bench-results/grasp)")
+    p.add_argument("--out", type=Path, default=Path("runs/bench-grasp"), metavar="DIR",
+                   help="results folder; a rerun resumes what is there (default: runs/bench-grasp)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--selections", type=int, default=4, help="demonstrator selections per trained object (default: 4)")
     p.add_argument("--segmenter", default="oracle", help="segmenter for the look (default: oracle)")

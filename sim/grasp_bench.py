@@ -65,7 +65,7 @@ class BenchConfig:
     """Bundled object-set name or a path to an object-set file."""
     poses: int = 16
     rankers: tuple[str, ...] = DEFAULT_RANKERS
-    out: Path = Path("bench-results/grasp")
+    out: Path = Path("runs/bench-grasp")
     jobs: int = 1
     seed: int = 0
     selections: int = 4
@@ -108,6 +108,8 @@ class RunSummary:
     trials_skipped: int = 0
     training: dict = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)
+    models: dict[str, str] = field(default_factory=dict)
+    """Ranker -> id (hash) of the model file it ranked with ('' for rankers without one)."""
 
 
 # ----- worker side ---------------------------------------------------------------------------------
@@ -306,6 +308,7 @@ def run(config: BenchConfig, progress: Progress = lambda phase, done, total: Non
     summary.timings_s["training"] = time.perf_counter() - t0
     models = {n: _model_id(registry.get("ranker", n).for_workspace(workspace) if n in trainable
                            else registry.get("ranker", n)) for n in rankers}
+    summary.models = models
 
     t0 = time.perf_counter()
     trials_path = out / "trials.csv"

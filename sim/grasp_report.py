@@ -86,6 +86,7 @@ def write_report(out: Path, rows: list[dict], summary, config) -> dict:
         "objects": config.objects, "poses": config.poses, "seed": config.seed, "jobs": config.jobs,
         "image_px": list(config.rig.image_px), "segmenter": config.rig.segmenter, "sampler": config.rig.sampler,
         "rankers": rankers, "skipped_rankers": summary.skipped_rankers, "training": summary.training,
+        "models": {k: v for k, v in summary.models.items() if v},
         "timings_s": {k: round(v, 1) for k, v in summary.timings_s.items()},
         "trials_run": summary.trials_run, "trials_resumed": summary.trials_skipped, "incomplete": incomplete,
     }
@@ -130,6 +131,9 @@ def markdown(analysis: dict, rates: dict, roles: dict, rankers: list[str], rows:
         lines.append(f"- `{name}` trained on {t['selections']} demonstrator selections over {t['objects']} trained "
                      f"objects ({t['rows']} pairwise rows); cross-validated pair accuracy "
                      f"{'not measured' if acc is None else f'{acc:.3f}'}")
+    if meta["models"]:
+        lines.append("- model files (sha256, first 12 digits): "
+                     + ", ".join(f"`{name}` {digest}" for name, digest in meta["models"].items()))
     if meta["incomplete"]:
         lines.append(f"- incomplete, left out of the statistics: {', '.join(meta['incomplete'])}")
     lines += ["", "## Success rate (%, mean over objects ± 1 standard error)", "",
