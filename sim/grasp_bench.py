@@ -70,9 +70,9 @@ class BenchConfig:
     seed: int = 0
     selections: int = 4
     """Demonstrator selections per trained object for pairwise."""
-    demo_tries: int = 6
+    demo_tries: int = 8
     """Most candidates the demonstrator tries for one selection."""
-    demo_enough: int = 2
+    demo_enough: int = 4
     """The demonstrator stops once this many candidates succeeded under every check, and picks among them."""
     demo_checks: int = 2
     """Calibration errors each candidate the demonstrator tries is executed under."""
