@@ -26,7 +26,7 @@ from sim.world import SimWorld
 
 __all__ = [
     "Scene", "TableSpec", "ObjectSpec", "Perturbation", "PerturbLevel", "Zone", "load_scene", "parse_scene",
-    "scene_names", "perturb", "build_scene", "ObjectPose", "ground_truth_pose", "scene_summary",
+    "scene_names", "object_kind", "object_kind_names", "perturb", "build_scene", "ObjectPose", "ground_truth_pose", "scene_summary",
 ]
 
 
@@ -57,7 +57,8 @@ class ObjectSpec(_Model):
     name: str
     """Unique name in the scene; run records and ground truth use it."""
     kind: str
-    """Catalog kind: box, block, carton, can, bottle, mug, duck, lego, tray."""
+    """Catalog kind (box, block, carton, can, bottle, mug, duck, lego, tray) or a benchmark object of
+    :mod:`sim.objects` (coffee-mug, hammer, ...)."""
     position_m: tuple[float, float]
     """(x, y) of the bottom centre in the robot base frame; the object rests on the table top."""
     yaw_deg: float = 0.0
@@ -74,7 +75,25 @@ class ObjectSpec(_Model):
     """Set on the objects perturbation adds; leave false in scene files."""
 
     def resolved_kind(self) -> catalog.ObjectKind:
-        return catalog.get_kind(self.kind).with_overrides(size_m=self.size_m, rgba=self.rgba, mass_kg=self.mass_kg)
+        return object_kind(self.kind).with_overrides(size_m=self.size_m, rgba=self.rgba, mass_kg=self.mass_kg)
+
+
+def object_kind(name: str) -> catalog.ObjectKind:
+    """A :mod:`sim.catalog` kind, else a benchmark object's (:mod:`sim.objects`); SceneError listing both."""
+    if name in catalog.CATALOG:
+        return catalog.CATALOG[name]
+    from sim.objects import OBJECTS
+
+    if name in OBJECTS:
+        return OBJECTS[name].kind
+    raise SceneError(name, "no such object kind", choices=object_kind_names())
+
+
+def object_kind_names() -> list[str]:
+    """Every name :func:`object_kind` knows: the catalog's kinds, then the benchmark objects."""
+    from sim.objects import OBJECTS
+
+    return catalog.kind_names() + sorted(n for n in OBJECTS if n not in catalog.CATALOG)
 
 
 class Zone(_Model):
@@ -221,15 +240,15 @@ def _check(scene: Scene, source: str) -> None:
         if obj.name in names:
             raise SceneError(source, f"object name {obj.name!r} is used twice")
         names.add(obj.name)
-        if obj.kind not in catalog.CATALOG:
-            raise SceneError(source, f"object {obj.name!r}: unknown kind {obj.kind!r}", choices=catalog.kind_names())
+        if obj.kind not in object_kind_names():
+            raise SceneError(source, f"object {obj.name!r}: unknown kind {obj.kind!r}", choices=object_kind_names())
         try:
             obj.resolved_kind()
         except SceneError as exc:
             raise SceneError(source, f"object {obj.name!r}: {exc.detail}") from None
     for kind in scene.perturbation.distractor_kinds:
-        if kind not in catalog.CATALOG:
-            raise SceneError(source, f"perturbation: unknown distractor kind {kind!r}", choices=catalog.kind_names())
+        if kind not in object_kind_names():
+            raise SceneError(source, f"perturbation: unknown distractor kind {kind!r}", choices=object_kind_names())
 
 
 DISTRACTOR_COLOURS: tuple[tuple[float, float, float], ...] = (
@@ -294,7 +313,7 @@ def _perturb_jitter(scene: Scene, seed: int) -> Scene:
     colours = [c for c in DISTRACTOR_COLOURS if all(_colour_distance(c, u[:3]) > 0.35 for u in used)]
     n = int(rng.integers(pert.distractors[0], pert.distractors[1] + 1))
     for i in range(n):
-        kind = catalog.get_kind(pert.distractor_kinds[int(rng.integers(len(pert.distractor_kinds)))])
+        kind = object_kind(pert.distractor_kinds[int(rng.integers(len(pert.distractor_kinds)))])
         colour = colours[int(rng.integers(len(colours)))] if colours and kind.shape != "urdf" else None
         radius = kind.footprint_radius_m
         for _ in range(100):
@@ -342,7 +361,7 @@ def _perturb_level(scene: Scene, seed: int, level: PerturbLevel) -> Scene:
     colours = [c for c in DISTRACTOR_COLOURS if all(_colour_distance(c, u[:3]) > 0.35 for u in used)]
 
     def draw_kind():
-        kind = catalog.get_kind(pert.distractor_kinds[int(rng.integers(len(pert.distractor_kinds)))])
+        kind = object_kind(pert.distractor_kinds[int(rng.integers(len(pert.distractor_kinds)))])
         colour = colours[int(rng.integers(len(colours)))] if colours and kind.shape != "urdf" else None
         return kind, colour
 
