@@ -307,19 +307,29 @@ class StepExecutor:
         self.registry.hook.pbd_grasp_selected(record=record)
 
     def _select_demonstrated(self, step: SelectGraspStep, grasp_set: GraspSet):
+        """PbD+A's replay: the recorded grasp carried into the frame estimated, exactly as when it was
+        recorded (:func:`grasp_in_object_frame`), from the matched segment's points and the table normal;
+        one attempt, no fallback. The details name the frame that was used."""
         if step.demonstrated is None:
             raise StepFailed(step.id, step.action, "strategy 'demonstrated' needs a recorded 'demonstrated' grasp")
+        frame = features.object_frame(grasp_set.segment.points_m, self.state.up)
         grasp = demonstrated_to_grasp(step.demonstrated, grasp_set.segment.points_m, self.state.up)
         m = metrics.grasp_metrics([grasp], grasp_set.context.env_points_m, grasp_set.segment.points_m)[0]
         ranked = RankedGrasp(grasp, m, 0.0, 0)
         why_not = self._feasible(step, grasp_set, grasp)
         if why_not:
             raise UnreachableError("demonstrated grasp", list(grasp.position_m), why_not)
+        self._check_stop()
         outcome = self._execute(step, grasp_set, ranked)
         if not outcome.success:
             raise StepFailed(step.id, step.action, f"the demonstrated grasp failed at {outcome.stage}: {outcome.message}")
-        return "grasped with the demonstrated grasp in the object's new frame", self._grasp_details(
-            ranked, outcome, [{"rank": 0, "success": True, "stage": "done"}])
+        heading_deg = float(np.degrees(np.arctan2(frame[1, 0], frame[0, 0])))
+        origin = ", ".join(f"{v:.3f}" for v in frame[:3, 3])
+        details = self._grasp_details(ranked, outcome, [{"rank": 0, "success": True, "stage": "done"}])
+        details["object_frame"] = {"origin_m": [round(float(v), 4) for v in frame[:3, 3]],
+                                   "heading_deg": round(heading_deg, 2)}
+        return (f"grasped object #{grasp_set.segment.id} with the demonstrated grasp in its new frame "
+                f"(origin ({origin}) m, heading {heading_deg:.0f} deg; lifted {outcome.lift_m:.2f} m)"), details
 
     # -- placing and PbD+A primitives -----------------------------------------------------------
     def place_target(self, step: PlaceStep, held: Held) -> PlaceTarget:
