@@ -9,7 +9,8 @@ fingers), lift 0.12 m ('lift') and hold for a second ('hold'). It succeeds when 
 5 cm above where it rested and both fingers still touch it.
 
 A place: carry the held object to a hover pose above the release pose, descend slowly until the object
-touches something or the hand reaches the release pose ('lower'), open ('release'), back off 0.1 m
+touches something or the hand reaches the release pose ('lower'), open ('release'; a pad sunk into
+the object is let go of with finger collisions off, noted as ``data['unjammed']``), back off 0.1 m
 along the approach ('retreat'), let things settle ('settle'); it succeeds when the object's bottom
 centre rests within ``target.tolerance_m`` horizontally of ``target.object_position_m``.
 
@@ -49,6 +50,8 @@ CARRY_SPEED_FRACTION = 0.4
 """Share of the joints' speed limits in a joint-space carry (slower than an empty arm, so the object
 does not swing)."""
 RETREAT_M = 0.10
+TILTS_DEG = (15.0, 30.0)
+"""Tips of the approach tried when a grasp has no plan as given (see :func:`hand_orientations`)."""
 IK_SOLUTIONS_TRIED = 3
 """Different arm configurations tried for a pre-grasp or release pose before giving up."""
 SETTLE_S = 0.5
@@ -68,6 +71,9 @@ class Manipulator:
     """pybullet body id of the object held after a successful grasp."""
     rest_position_m: dict[int, np.ndarray] = field(default_factory=dict)
     """Where each object was before the last grasp began."""
+    in_hand: np.ndarray = field(default_factory=lambda: np.eye(3))
+    """Rotation of the hand as it executed the last grasp, relative to the grasp asked for (a half
+    turn about the approach, a tip about the closing axis, or none); a place applies it too."""
 
     @classmethod
     def attach(cls, world: SimWorld) -> "Manipulator":
@@ -93,6 +99,30 @@ class GraspPlan:
     lift: list[np.ndarray]
     pregrasp: Pose
     grasp: Pose
+    tilt_deg: float = 0.0
+    """How far the approach was tipped down about the closing axis (0: the grasp as given)."""
+
+
+def hand_orientations(rotation: np.ndarray):
+    """(rotation, tilt in degrees) to try for a grasp, in order: as given; turned half a turn about the
+    approach (the same grasp for this symmetric gripper); then, for approaches that are not already
+    pointing down, tipped down about the closing axis by TILTS_DEG. The tip keeps the closing line,
+    so the pads still meet the same two faces, and lifts the wrist: a horizontal approach low over
+    the table would otherwise put the wrist into the table top."""
+    given = (rotation, rotation @ _FLIP)
+    for r in given:
+        yield r, 0.0
+    for tilt in TILTS_DEG:
+        for r in given:
+            for sign in (1.0, -1.0):
+                tipped = r @ _about_y(np.radians(sign * tilt))
+                if tipped[2, 0] < r[2, 0] - 1e-6:
+                    yield tipped, tilt
+
+
+def _about_y(angle_rad: float) -> np.ndarray:
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def plan_grasp(m: Manipulator, grasp: Grasp) -> GraspPlan | str:
@@ -101,7 +131,7 @@ def plan_grasp(m: Manipulator, grasp: Grasp) -> GraspPlan | str:
     planner.update()
     target = _object_near(m.world, grasp.position_m)
     reasons = []
-    for rotation in (np.asarray(grasp.rotation, dtype=float), grasp.rotation @ _FLIP):
+    for rotation, tilt in hand_orientations(np.asarray(grasp.rotation, dtype=float)):
         pose = Pose(np.asarray(grasp.position_m, dtype=float), rotation)
         pre = Pose(pose.position_m - FETCH_GRIPPER.pregrasp_offset_m * rotation[:, 0], rotation)
         lifted = Pose(pose.position_m + [0.0, 0.0, LIFT_M], rotation)
@@ -127,7 +157,7 @@ def plan_grasp(m: Manipulator, grasp: Grasp) -> GraspPlan | str:
                 if not lift:
                     reasons.append("no straight approach after the descent to the pre-grasp")
                     continue
-            return GraspPlan(travel, descend, approach, lift, pre, pose)
+            return GraspPlan(travel, descend, approach, lift, pre, pose, tilt)
         if solutions == 0:
             reasons.append("the pre-grasp pose has no IK solution")
     return "; ".join(dict.fromkeys(reasons))
@@ -138,14 +168,18 @@ def execute_grasp(m: Manipulator, grasp: Grasp) -> GraspOutcome:
     started, steps0 = time.perf_counter(), m.arm.steps_run
     world, arm, gripper = m.world, m.arm, m.gripper
 
+    tilt = 0.0
+
     def outcome(success: bool, stage: str, message: str = "", lift_m: float = 0.0, body: int | None = None):
-        data = {"wall_s": time.perf_counter() - started, "sim_steps": arm.steps_run - steps0}
+        data = {"wall_s": time.perf_counter() - started, "sim_steps": arm.steps_run - steps0, "tilt_deg": tilt}
         return GraspOutcome(success, stage, message, lift_m, m.object_name(body), data)
 
     plan = plan_grasp(m, grasp)
     if isinstance(plan, str):
         return outcome(False, "ik", plan)
+    tilt = plan.tilt_deg
     m.held = None
+    m.in_hand = np.asarray(grasp.rotation, dtype=float).T @ plan.grasp.rotation
     m.rest_position_m = {o.body: _position(world, o.body) for o in world.objects}
     gripper.command(0.05)
     arm.travel(plan.travel)
@@ -179,8 +213,10 @@ def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
     world, arm, gripper, kin, planner = m.world, m.arm, m.gripper, m.kinematics, m.arm.planner
     body = m.held
 
+    unjammed = False
+
     def outcome(success: bool, stage: str, message: str = "", error_m: float = float("nan"), rest=None):
-        data = {"wall_s": time.perf_counter() - started, "sim_steps": arm.steps_run - steps0}
+        data = {"wall_s": time.perf_counter() - started, "sim_steps": arm.steps_run - steps0, "unjammed": unjammed}
         return PlaceOutcome(success, stage, message, error_m, rest, data)
 
     if body is None or gripper.held_body() != body:
@@ -207,12 +243,18 @@ def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
     stopped_by_contact = not arm.run_line(lower, APPROACH_SPEED_M_S, stop=touching)
     if not stopped_by_contact and not arm.reached(release, tolerance_m=0.01, tolerance_rad=np.radians(5)):
         return outcome(False, "lower", "the hand did not get down to the release pose")
-    gripper.open(steps=int(0.5 / world.time_step_s))
+    release_steps = int(0.5 / world.time_step_s)
+    if not gripper.open(steps=release_steps):
+        unjammed = True
+        if not gripper.let_go(body, release_steps):
+            return outcome(False, "release", "the fingers did not open")
     m.held = None
     back = _retreat_path(m)
     if back is None:
+        gripper.restore_collisions()
         return outcome(False, "retreat", "no straight path away from the released object")
     arm.run_line(back, MOVE_SPEED_M_S)
+    gripper.restore_collisions()
     _wait(m, SETTLE_S)
     lo, hi = _aabb(world, body)
     rest = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
@@ -226,7 +268,7 @@ def _plan_place(m: Manipulator, target: PlaceTarget, below_m: float):
     """(carry legs, lower path, release pose) for a place, or None. The carry is a Cartesian route
     when there is one (the object stays upright), else a joint-space travel and a descent."""
     planner = m.arm.planner
-    for release in _release_poses(target):
+    for release in _release_poses(target, m.in_hand):
         above = Pose(release.position_m + [0.0, 0.0, CARRY_ABOVE_M], release.rotation)
         legs = planner.carry_route(m.arm.q(), above, below_m)
         if legs is not None:
@@ -247,11 +289,14 @@ def _plan_place(m: Manipulator, target: PlaceTarget, below_m: float):
     return None
 
 
-def _release_poses(target: PlaceTarget) -> list[Pose]:
-    """The release pose asked for and, when the approach is near vertical, the same turned half a turn
-    about it: the object then stays upright and lands on the same spot (the hand moves to keep it
-    there). A flip about a tilted approach would turn the object over, so it is not offered."""
-    rotation = np.asarray(target.hand_rotation, dtype=float)
+def _release_poses(target: PlaceTarget, in_hand: np.ndarray) -> list[Pose]:
+    """The release pose asked for, with the hand turned as it was when it took the object (``in_hand``:
+    the executed grasp's rotation relative to the requested one, see :func:`hand_orientations`), so
+    the object comes down the way the caller expects; and when the approach is near vertical, the same
+    turned half a turn about it: the object then stays upright and lands on the same spot (the hand
+    moves to keep it there). A turn about a tilted approach would put the object down upside down, so
+    it is not offered."""
+    rotation = np.asarray(target.hand_rotation, dtype=float) @ in_hand
     hand = np.asarray(target.hand_position_m, dtype=float)
     poses = [Pose(hand, rotation)]
     if abs(rotation[2, 0]) > 0.97:

@@ -23,6 +23,11 @@ GRIP_FORCE_N = 20.0
 """Squeeze of each finger when closing. The URDF allows 60 N (the real gripper's maximum), but at 60 N
 the contact solver lets the pads sink millimetres into light objects and the jitter walks them out of
 the grip during a lift; 20 N holds the catalog's objects (up to 0.25 kg) with a wide margin."""
+PAD_SPINNING_FRICTION_M = 0.01
+"""Torsional friction of the finger pads. Bullet combines it with the object's lateral friction, so a
+pad resists up to about 0.01 m x friction x squeeze of twist about its normal: what the contact patch
+of a real rubber pad, a centimetre or two across, does. Point contacts alone let an object pinched
+off its centre of mass swing about the line between the pads while it is carried."""
 CLOSE_SPEED_M_S = 0.05
 """Speed of each finger while closing: slow enough not to flick a light object away."""
 OPEN_SPEED_M_S = 0.1
@@ -42,9 +47,13 @@ class Gripper:
             physicsClientId=client,
         )
         pb.changeConstraint(self._gear, gearRatio=-1.0, maxForce=_GEAR_FORCE_N, erp=0.2, physicsClientId=client)
-        self._anchor(True)  # anchored friction: contacts do not creep under a steady load
+        self._friction = [pb.getDynamicsInfo(world.robot, link, physicsClientId=client)[1] for link in self.links]
+        self._grip(True)  # anchored friction: contacts do not creep under a steady load
+        for link in self.links:
+            pb.changeDynamics(world.robot, link, spinningFriction=PAD_SPINNING_FRICTION_M, physicsClientId=client)
         self.target_m = FINGER_TRAVEL_M
         """Current finger joint target (each finger)."""
+        self._ignoring: list[int] = []
 
     # ----- commands -----
     def command(self, finger_m: float, speed_m_s: float = OPEN_SPEED_M_S, force_n: float = FINGER_EFFORT_N) -> None:
@@ -59,25 +68,45 @@ class Gripper:
     def open(self, steps: int | None = None) -> bool:
         """Open fully, stepping physics until open (or ``steps`` run out); whether the fingers got there.
 
-        While the fingers open, their anchored friction is switched off (and restored once they are
-        open): an anchor on a pad that also touches an object's edge can otherwise pin the finger in
-        place, and the hand then drags the "released" object away on its retreat.
+        While the fingers open, their friction is switched off (and restored once they are open). A
+        released object rests on something already; but when it has turned in the grip, a pad can
+        touch its edge with the load of the object pressed onto the table, and that friction (with an
+        anchor, even more) pinned the fingers, so the retreat dragged the "released" object away.
         """
         self.command(FINGER_TRAVEL_M, OPEN_SPEED_M_S)
         limit = steps if steps is not None else int(0.8 / self.world.time_step_s)
-        self._anchor(False)
+        self._grip(False)
         try:
             for _ in range(limit):
                 if self.width_m() > 2 * FINGER_TRAVEL_M - 0.002:
                     break
                 self.world.step()
         finally:
-            self._anchor(True)
+            self._grip(True)
         return self.width_m() > 2 * FINGER_TRAVEL_M - 0.002
 
-    def _anchor(self, on: bool) -> None:
+    def let_go(self, body: int, steps: int) -> bool:
+        """Open when :meth:`open` could not because a pad has sunk into ``body`` (a solver artefact:
+        the object turned in the grip and was pressed onto the table): stop the fingers colliding with
+        it, open, and leave them so until :meth:`restore_collisions`, after the hand has moved away.
+        Whether the fingers opened."""
         for link in self.links:
-            pb.changeDynamics(self.world.robot, link, frictionAnchor=int(on), physicsClientId=self.world.client)
+            pb.setCollisionFilterPair(self.world.robot, body, link, -1, 0, physicsClientId=self.world.client)
+        self._ignoring.append(body)
+        return self.open(steps)
+
+    def restore_collisions(self) -> None:
+        """Undo :meth:`let_go`."""
+        for body in self._ignoring:
+            for link in self.links:
+                pb.setCollisionFilterPair(self.world.robot, body, link, -1, 1, physicsClientId=self.world.client)
+        self._ignoring = []
+
+    def _grip(self, on: bool) -> None:
+        """The pads' friction for holding (anchored, as the world set it) or none at all for letting go."""
+        for link, friction in zip(self.links, self._friction):
+            pb.changeDynamics(self.world.robot, link, lateralFriction=friction if on else 0.0, frictionAnchor=int(on),
+                              physicsClientId=self.world.client)
 
     def close(self, max_s: float = 1.2, settle_steps: int = 24, force_n: float = GRIP_FORCE_N) -> float:
         """Close with force-limited control until the fingers stop (on an object or fully shut).

@@ -128,6 +128,7 @@ class Kinematics:
                             and _descends_from(infos, info[0], first_arm_link)}
         """Links moved by the arm (checked for collisions), by index."""
         self._obstacles: list[int] = []
+        self._reach = self._measure_reach(links)
         self._held: int | None = None
         self._held_in_hand: Pose | None = None
 
@@ -151,6 +152,30 @@ class Kinematics:
         self._set(np.asarray(q, dtype=float))
         return self._pose()
 
+    def within_reach(self, position_m: Sequence[float], rotation: np.ndarray) -> bool:
+        """A quick necessary test: whether the wrist point of the pose is no farther from the shoulder
+        than the stretched upper arm and forearm (``solve`` takes 20 to 100 ms to give up otherwise)."""
+        shoulder_z, offset_m, wrist_back_m, arm_m = self._reach
+        wrist = np.asarray(position_m, dtype=float) - wrist_back_m * np.asarray(rotation, dtype=float)[:, 0]
+        radial = np.hypot(wrist[0] - self._pan_xy[0], wrist[1] - self._pan_xy[1])
+        return float(np.hypot(max(radial - offset_m, 0.0), wrist[2] - shoulder_z)) <= arm_m + 0.002
+
+    def _measure_reach(self, links: dict[str, int]) -> tuple[float, float, float, float]:
+        """(shoulder-lift height, its distance from the pan axis, wrist-flex axis to gripper_link origin,
+        shoulder-lift to wrist-flex axis with the arm straight), from the model at zero joint angles."""
+        self._set(np.zeros(len(self._arm)))
+
+        def origin(name: str) -> np.ndarray:
+            state = pb.getLinkState(self.body, links[name], computeForwardKinematics=True, physicsClientId=self.client)
+            return np.array(state[4])
+
+        pan, lift, wrist, hand = (
+            origin(name) for name in ("shoulder_pan_link", "shoulder_lift_link", "wrist_flex_link", GRIPPER_LINK)
+        )
+        self._pan_xy = pan[:2]
+        offset = float(np.hypot(*(lift[:2] - pan[:2])))
+        return float(lift[2]), offset, float(np.linalg.norm(hand - wrist)), float(np.linalg.norm(wrist - lift))
+
     def solve(
         self, position_m: Sequence[float], rotation: np.ndarray, seed: Sequence[float] | None = None,
         restarts: bool = True,
@@ -162,6 +187,8 @@ class Kinematics:
         Continuous joints come back within half a turn of the seed.
         """
         target = Pose(np.asarray(position_m, dtype=float), np.asarray(rotation, dtype=float))
+        if not self.within_reach(target.position_m, target.rotation):
+            return None
         first = np.asarray(READY_Q if seed is None else seed, dtype=float)
         q = self._iterate(target, first)
         if q is not None or not restarts:
@@ -178,6 +205,8 @@ class Kinematics:
         every joint), found from READY_Q, then the fixed seeds, then seeded random ones; a generator,
         so a caller that is happy with the first pays for one solve only."""
         target = Pose(np.asarray(position_m, dtype=float), np.asarray(rotation, dtype=float))
+        if not self.within_reach(target.position_m, target.rotation):
+            return
         found: list[np.ndarray] = []
         for start in self._restart_seeds():
             q = self._iterate(target, start)

@@ -66,3 +66,19 @@ def test_an_open_gripper_holds_nothing(rig):
     box = world.object("box").body
     lo, hi = p.getAABB(box, -1, physicsClientId=world.client)
     assert hi[2] == pytest.approx(0.85, abs=0.003), "the box stands untouched between the open fingers"
+
+
+def test_let_go_opens_without_touching_the_object_then_restores_collisions(rig):
+    world, gripper = rig
+    box = world.object("box").body
+    with world.saved_state():
+        gripper.close()
+        assert gripper.held_body() == box
+        assert gripper.let_go(box, steps=120), "the fingers open"
+        assert gripper.width_m() > 0.09
+        gripper.command(0.0, speed_m_s=0.05, force_n=20.0)
+        world.step(120)
+        assert gripper.held_body() is None, "while letting go the fingers pass through the object"
+        gripper.restore_collisions()
+        gripper.open()
+        assert gripper.close() == pytest.approx(0.05, abs=0.005), "afterwards they close on it again"
