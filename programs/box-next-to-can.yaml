@@ -20,6 +20,7 @@ steps:
     action: select-grasp
     grasps: box-grasps
     description: ranked by default; pbd run --strategy demonstrated replays the grasp recorded below.
+    max_attempts: 5
     demonstrated: {position_m: [0.0019, 0.0021, 0.0458], orientation_xyzw: [-0.31478, 0.63438, 0.3117, 0.6335]}
   - id: next-to-can
     action: place

@@ -50,11 +50,12 @@ LEVELS: dict[str, PerturbLevel] = {
         PerturbLevel(name="small", displacement_m=0.02, turn_deg=10.0, distractors=1),
         PerturbLevel(name="medium", displacement_m=0.04, turn_deg=25.0, distractors=2),
         PerturbLevel(name="large", displacement_m=0.07, turn_deg=45.0, distractors=2),
+        PerturbLevel(name="xlarge", displacement_m=0.10, turn_deg=90.0, distractors=2),
         PerturbLevel(name="touching", displacement_m=0.04, turn_deg=25.0, distractors=1, touching=1),
     )
 }
 """The named perturbation levels ``--levels`` knows; others are written ``D_M:TURN_DEG[:APART[:TOUCHING]]``."""
-DEFAULT_LEVELS = ("none", "small", "medium", "large")
+DEFAULT_LEVELS = ("none", "small", "medium", "large", "xlarge")
 DEMONSTRATION_TRIES = 8
 """Candidates the scripted demonstrator executes per select-grasp step before giving up."""
 TRIAL_FIELDS = (
@@ -96,7 +97,7 @@ class ReplayConfig:
     """Segmenter for the replays (None: each program's); the demonstration uses the program's."""
     ranker: str | None = None
     """Ranker for demonstration and replays (None: each program's)."""
-    out: Path = Path("bench-results/replay")
+    out: Path = Path("runs/bench-replay")
 
 
 def parse_level(text: str) -> PerturbLevel:

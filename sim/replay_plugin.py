@@ -35,8 +35,8 @@ def pbd_add_commands(commands, bench):
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     p.add_argument("--seed", type=int, default=0, help="base seed of the scenes and the noise (default: 0)")
     p.add_argument("--quick", action="store_true", help="CI smoke: the first program, 1 scene, levels none and medium")
-    p.add_argument("--out", type=Path, default=Path("bench-results/replay"), metavar="DIR",
-                   help="results folder; a rerun resumes what is there (default: bench-results/replay)")
+    p.add_argument("--out", type=Path, default=Path("runs/bench-replay"), metavar="DIR",
+                   help="results folder; a rerun resumes what is there (default: runs/bench-replay)")
     p.set_defaults(func=main)
 
 
