@@ -7,6 +7,7 @@ import argparse
 import csv
 import datetime as _dt
 import io
+import os
 import statistics
 import time
 from pathlib import Path
@@ -166,12 +167,15 @@ def bench_command(args) -> int:
         for seed in seeds:
             record, _ = run_once(args.program, args, seed, args.out / f"seed{seed}")
             durations = {s["action"]: s.get("duration_s", 0.0) for s in record.steps}
+            cpu = {s["action"]: s.get("cpu_s", 0.0) for s in record.steps}
             failed = next((s for s in record.steps if s.get("status") == "failed"), None)
             rows.append({
                 "seed": seed, "success": record.success, "wall_s": record.extra.get("wall_s", 0.0),
                 "look_s": durations.get("look", 0.0), "segment_s": durations.get("segment", 0.0),
                 "grasps_s": durations.get("generate-grasps", 0.0),
                 "select_s": durations.get("select-grasp", 0.0), "place_s": durations.get("place", 0.0),
+                "look_cpu_s": cpu.get("look", 0.0), "segment_cpu_s": cpu.get("segment", 0.0),
+                "grasps_cpu_s": cpu.get("generate-grasps", 0.0),
                 "failure": "" if failed is None else f"{failed['id']}: {failed.get('error', '')}",
             })
             progress.advance(task)
@@ -194,6 +198,9 @@ def write_bench_tables(rows: list[dict], args) -> None:
         values = [r[key] for r in rows]
         return f"{statistics.median(values):.3f} / {max(values):.3f}"
 
+    def cpu(key):
+        return stat(key) if key in rows[0] else "-"
+
     lines = [
         f"# pbd bench run: {args.program}",
         "",
@@ -202,13 +209,15 @@ def write_bench_tables(rows: list[dict], args) -> None:
         "",
         f"**success: {n_ok} of {len(rows)}**",
         "",
-        "| measure | median / max (s) |",
-        "|---|---|",
+        f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end",
+        "",
+        "| measure | wall median / max (s) | CPU median / max (s) |",
+        "|---|---|---|",
     ]
     for key, label in [("look_s", "look (render + cloud)"), ("segment_s", "segment"),
                        ("grasps_s", "generate-grasps (sample + rank)"), ("select_s", "select-grasp (execute)"),
                        ("place_s", "place"), ("wall_s", "whole run, wall time")]:
-        lines.append(f"| {label} | {stat(key)} |")
+        lines.append(f"| {label} | {stat(key)} | {cpu(key.replace('_s', '_cpu_s'))} |")
     failures = [f"- seed {r['seed']}: {r['failure']}" for r in rows if not r["success"]]
     if failures:
         lines += ["", "Failures:"] + failures

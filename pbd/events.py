@@ -36,6 +36,8 @@ class StepFinished:
     """One line for people: what was found or done."""
     details: dict[str, Any] = field(default_factory=dict)
     """Machine-readable facts for the run record (counts, chosen grasp, timings)."""
+    cpu_s: float = 0.0
+    """CPU time of this process during the step (steadier than wall time on a busy machine)."""
 
 
 @dataclass(frozen=True)

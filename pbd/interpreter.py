@@ -71,7 +71,7 @@ class Interpreter:
         steps = self.program.steps if only is None else [self.program.step(only)]
         self.emit(RunStarted(self.program.name, len(steps), dict(self.plugins), self.seed))
         for index, step in enumerate(steps):
-            t_step = time.perf_counter()
+            t_step, c_step = time.perf_counter(), time.process_time()
             try:
                 if self.stop.is_set():
                     raise RunStopped()
@@ -86,7 +86,8 @@ class Interpreter:
                 if isinstance(exc, KeyboardInterrupt):
                     raise
                 return finished
-            self.emit(StepFinished(index, step.id, step.action, time.perf_counter() - t_step, summary, details))
+            self.emit(StepFinished(index, step.id, step.action, time.perf_counter() - t_step, summary, details,
+                                   time.process_time() - c_step))
         finished = RunFinished(True, time.perf_counter() - t_run, "")
         self.emit(finished)
         return finished

@@ -39,7 +39,8 @@ class RunRecord:
             self.steps.append({"id": event.step_id, "action": event.action, "status": "running"})
         elif isinstance(event, StepFinished):
             self._current(event.step_id).update(
-                status="ok", duration_s=round(event.duration_s, 4), summary=event.summary, details=event.details)
+                status="ok", duration_s=round(event.duration_s, 4), cpu_s=round(event.cpu_s, 4),
+                summary=event.summary, details=event.details)
         elif isinstance(event, StepFailed):
             self._current(event.step_id).update(
                 status="failed", duration_s=round(event.duration_s, 4), error=str(event.error),
