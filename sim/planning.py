@@ -46,6 +46,7 @@ class Planner:
         """(lower, upper) corners of the obstacles, the table first when there is one."""
         self.bodies: list[int] = []
         """pybullet body id of each obstacle (the table's too)."""
+        self._legs: dict[tuple, bool] = {}
 
     def update(self, held: int | None = None, hand: Pose | None = None) -> None:
         """Rebuild the obstacles from the world. A ``held`` object is not an obstacle: its bounding box
@@ -63,6 +64,7 @@ class Planner:
                 bodies.append(obj.body)
         self.boxes, self.bodies = boxes, bodies
         self.kinematics.set_obstacles(boxes)
+        self._legs = {}
         if held is None or hand is None:
             self.kinematics.attach_box(None)
         else:
@@ -82,13 +84,22 @@ class Planner:
         self, waypoints: list[np.ndarray], margin_m: float = TRAVEL_MARGIN_M, ignore: tuple[int, ...] = (),
     ) -> bool:
         """Whether the arm stays ``margin_m`` away from the obstacles (except ``ignore``) along the
-        joint-space path through ``waypoints``, sampled every 0.1 rad."""
+        joint-space path through ``waypoints``, sampled every 0.1 rad. Each leg's answer is kept until
+        the next :meth:`update` (the legs through READY_Q and UNTUCK_Q come up in every plan)."""
         indices = self.obstacle_indices(ignore)
         for a, b in zip(waypoints[:-1], waypoints[1:]):
-            n = max(2, int(np.abs(b - a).max() * _SAMPLES_PER_RAD) + 1)
-            for s in np.linspace(0.0, 1.0, n):
-                if self.kinematics.collisions(a + s * (b - a), margin_m, indices):
-                    return False
+            key = (a.round(6).tobytes(), b.round(6).tobytes(), margin_m, tuple(indices))
+            if key not in self._legs:
+                self._legs[key] = self._leg_clear(a, b, margin_m, indices)
+            if not self._legs[key]:
+                return False
+        return True
+
+    def _leg_clear(self, a: np.ndarray, b: np.ndarray, margin_m: float, indices: list[int]) -> bool:
+        n = max(2, int(np.abs(b - a).max() * _SAMPLES_PER_RAD) + 1)
+        for s in _coarse_to_fine(n):  # the far end and the middle first: most collisions show there
+            if self.kinematics.collisions(a + s * (b - a), margin_m, indices):
+                return False
         return True
 
     def clearance_height_m(self, xy_m: np.ndarray, ignore: tuple[int, ...] = (), radius_m: float = 0.03) -> float:
@@ -154,26 +165,32 @@ class Planner:
         there is no such way. ``below_m``: how far what the hand carries reaches below gripper_link
         (default: the fingertips)."""
         fingertip = pose.position_m + FINGERTIP_M * pose.rotation[:, 0]
-        lowest = fingertip[2] if below_m is None else min(fingertip[2], pose.position_m[2] - below_m)
+        lowest = _open_hand_lowest_z(pose)
+        if below_m is not None:
+            lowest = min(lowest, pose.position_m[2] - below_m)
         rise = self.clearance_height_m(fingertip[:2], ignore) - lowest
-        for extra in (0.0, 0.05, 0.10, 0.15):
-            if rise + extra <= 0.0:
+        objects = tuple(o.body for o in self.world.objects)
+        table_only = self.clearance_height_m(fingertip[:2], objects) - lowest
+        # Over whatever is near the fingertips first; then, when that is out of reach, just over the
+        # table (an object the hand is about to approach may be near): the travel check decides.
+        heights = [max(rise, 0.0) + extra for extra in (0.0, 0.05, 0.10, 0.15)]
+        heights += [max(table_only, 0.0) + extra for extra in (0.02, 0.03, 0.04, 0.05, 0.07)
+                    if table_only + extra < rise]
+        for height in heights:
+            if height <= 0.0:
                 up, down = q, [q]
             else:
-                hover = Pose(pose.position_m + [0.0, 0.0, max(rise, 0.0) + extra], pose.rotation)
-                up = self.kinematics.solve(hover.position_m, hover.rotation, seed=q)
-                if up is None:
+                hover = Pose(pose.position_m + [0.0, 0.0, height], pose.rotation)
+                rising = self.line(q, hover, margin_m=0.0, ignore=ignore)  # IK continued up from q
+                if rising is None:
                     continue
-                down = self.line(up, pose, margin_m=0.0, ignore=ignore)
-                if down is None:
-                    continue
+                up, down = rising[-1], rising[::-1]
             if self.collides(up, TRAVEL_MARGIN_M):
                 continue
             travel = self.travel_path(start_q, up)
             if travel is not None:
                 return travel, down
         return None
-
 
     def carry_route(self, start_q: np.ndarray, goal: Pose, below_m: float) -> list[list[np.ndarray]] | None:
         """Straight lines that take the hand (holding something that reaches ``below_m`` under
@@ -215,6 +232,32 @@ class Planner:
         if path is None or self.collides(path[-1], TRAVEL_MARGIN_M):
             return None
         return path
+
+
+def _open_hand_lowest_z(pose: Pose) -> float:
+    """Height of the lowest point of the open hand at ``pose``: corners of the fingers (5 cm either
+    side, 3.5 cm ahead of gripper_link) and of the palm (about 12.6 x 8 cm, 3 cm behind)."""
+    a, y, z = pose.rotation.T
+    corners = [
+        along * a + side * y + up * z
+        for along, half_width, half_height in ((FINGERTIP_M, 0.05 + 0.014, 0.013), (-0.03, 0.063, 0.04))
+        for side in (-half_width, half_width)
+        for up in (-half_height, half_height)
+    ]
+    return float(pose.position_m[2] + min(c[2] for c in corners))
+
+
+def _coarse_to_fine(n: int) -> list[float]:
+    """The ``n`` evenly spaced path parameters 0..1, ordered end, start, middle, quarters, eighths..."""
+    grid = np.linspace(0.0, 1.0, n)
+    order, seen, step = [n - 1, 0], {0, n - 1}, n - 1
+    while step > 1:
+        step = max(step // 2, 1)
+        for i in range(0, n, step):
+            if i not in seen:
+                seen.add(i)
+                order.append(i)
+    return [float(grid[i]) for i in order]
 
 
 def _aabb(world: SimWorld, body: int) -> tuple[np.ndarray, np.ndarray]:
