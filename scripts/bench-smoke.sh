@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# CI smoke of every benchmark in its quick mode (the figures in docs/benchmarks.md come from the full
+# modes). Outputs go to a temporary folder.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=$(mktemp -d)
+pbd=.venv/bin/pbd
+$pbd bench run --quick --out "$out/run"
+$pbd bench segment --quick --out "$out/segment"
+$pbd bench rank --quick
+$pbd bench grasp --quick --out "$out/grasp"
+$pbd bench replay --quick --out "$out/replay"
+echo "benchmark smoke runs passed (outputs in $out)"
