@@ -35,6 +35,10 @@ def steady_clock(monkeypatch):
         def perf_counter():
             return next(ticks) * 0.25
 
+        @staticmethod
+        def process_time():
+            return 0.0
+
     monkeypatch.setattr(pbd.interpreter, "time", Clock)
 
 
