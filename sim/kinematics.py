@@ -24,6 +24,7 @@ coincides with ``base_link``).
 
 from __future__ import annotations
 
+import itertools
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import NamedTuple, Sequence
@@ -46,6 +47,10 @@ _MAX_ITERATIONS = 60
 _MAX_STEP_RAD = 0.25
 _DAMPING = 1e-2
 _RANDOM_RESTARTS = 6
+_SOLUTION_STARTS = 9
+"""Starts that :meth:`Kinematics.solutions` tries before it settles for the solutions it has."""
+_STALL_AFTER = 16
+"""A start still more than a centimetre off after this many steps, and not gaining, is given up."""
 _CENTRING_GAIN = 0.1
 """Strength of the null-space pull away from joint limits (cubic, so it acts mostly near them)."""
 
@@ -208,7 +213,7 @@ class Kinematics:
         if not self.within_reach(target.position_m, target.rotation):
             return
         found: list[np.ndarray] = []
-        for start in self._restart_seeds():
+        for start in itertools.islice(self._restart_seeds(), _SOLUTION_STARTS):
             q = self._iterate(target, start)
             if q is None:
                 continue
@@ -230,13 +235,17 @@ class Kinematics:
         q = np.clip(start, self.lower, self.upper)
         self._set(q)
         zeros = [0.0] * len(self._movable)
-        for _ in range(_MAX_ITERATIONS):
+        history: list[float] = []
+        for iteration in range(_MAX_ITERATIONS):
             pose = self._pose()
             turn = _rotation_vector(target.rotation @ pose.rotation.T)
             error = np.concatenate([target.position_m - pose.position_m, turn])
             distance, angle = np.linalg.norm(error[:3]), np.linalg.norm(error[3:])
             if distance < _CONVERGED_M and angle < _CONVERGED_RAD:
                 break
+            history.append(distance + 0.1 * angle)  # metres, with 0.1 m per radian
+            if iteration >= _STALL_AFTER and history[-1] > 0.01 and history[-1] > 0.9 * history[-_STALL_AFTER // 2]:
+                return None  # stuck against a limit, far from the target: not worth the remaining steps
             full = [s[0] for s in pb.getJointStates(self.body, self._movable, physicsClientId=self.client)]
             linear, angular = pb.calculateJacobian(
                 self.body, self._ee, [0.0, 0.0, 0.0], full, zeros, zeros, physicsClientId=self.client
@@ -315,8 +324,7 @@ class Kinematics:
         return found
 
     def _set(self, q: np.ndarray) -> None:
-        for joint, value in zip(self._arm, q):
-            pb.resetJointState(self.body, joint, float(value), physicsClientId=self.client)
+        pb.resetJointStatesMultiDof(self.body, self._arm, [[float(v)] for v in q], physicsClientId=self.client)
 
     def _pose(self) -> Pose:
         state = pb.getLinkState(self.body, self._ee, computeForwardKinematics=True, physicsClientId=self.client)

@@ -15,7 +15,7 @@ from pbd.errors import MotionError, RobotError, UnreachableError
 from pbd.grasp import Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
 from sim.camera import DepthNoise, HeadCamera
-from sim.execution import Manipulator, execute_grasp, hand_orientations, place
+from sim.execution import Manipulator, execute_grasp, place
 from sim.ground_truth import scene_summary
 from sim.kinematics import READY_Q, STOW_Q, Pose
 from sim.world import SimWorld
@@ -61,14 +61,14 @@ class SimRobot:
 
     # ----- arm and gripper -----
     def is_reachable(self, position_m: np.ndarray, rotation: np.ndarray) -> bool:
-        """Whether IK finds a solution for gripper_link at the pose, or at one of the variants grasp
-        execution also accepts (turned half a turn about the approach, tipped down about the closing
-        axis: :func:`sim.execution.hand_orientations`)."""
+        """Whether IK finds a solution for gripper_link at the pose, or at the pose turned half a turn
+        about its approach (the same grasp for this gripper). Grasp execution may also tip a low side
+        approach down (:func:`sim.execution.hand_orientations`) when the wrist would hit the table; a
+        place never does, so this answer, used for both, leaves tips out."""
         kin = self.manipulator.kinematics
-        return any(
-            kin.solve(position_m, r, seed=READY_Q) is not None
-            for r, _ in hand_orientations(np.asarray(rotation, dtype=float))
-        )
+        rotation = np.asarray(rotation, dtype=float)
+        turned = rotation @ np.diag([1.0, -1.0, -1.0])
+        return any(kin.solve(position_m, r, seed=READY_Q) is not None for r in (rotation, turned))
 
     def move_arm(self, position_m: np.ndarray, rotation: np.ndarray) -> None:
         """Travel clear of the table to the pose; UnreachableError (no IK or no clear route, nothing
