@@ -54,23 +54,14 @@ def config_from_args(args: argparse.Namespace):
 
 def main(args: argparse.Namespace) -> int:
     from rich.console import Console
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
 
+    from pbd.progress import phase_bars
     from sim import grasp_bench
 
     console = Console(highlight=False)
     config = config_from_args(args)
-    tasks: dict[str, int] = {}
-    with Progress(TextColumn("{task.description:<18}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TextColumn("eta"), TimeRemainingColumn(), console=console) as bar:
-
-        def progress(phase: str, done: int, total: int) -> None:
-            if phase not in tasks:
-                tasks[phase] = bar.add_task(phase, total=max(total, 1))
-            bar.update(tasks[phase], completed=done, total=max(total, 1))
-
-        summary = grasp_bench.run(config, progress=progress, log=lambda message: bar.console.print(message))
+    with phase_bars(console, label_width=18) as (progress, log):
+        summary = grasp_bench.run(config, progress=progress, log=log)
     out = Path(config.out)
     console.print((out / "results.md").read_text(), markup=False)
     console.print(f"wrote {out / 'trials.csv'}, {out / 'results.md'}, {out / 'summary.json'}, {out / 'figure.png'}")

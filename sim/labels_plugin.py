@@ -66,24 +66,15 @@ def config_from_args(args: argparse.Namespace):
 
 def main(args: argparse.Namespace) -> int:
     from rich.console import Console
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
     from rich.table import Table
 
+    from pbd.progress import phase_bars
     from sim import grasp_labels
 
     console = Console(highlight=False)
     config = config_from_args(args)
-    tasks: dict[str, int] = {}
-    with Progress(TextColumn("{task.description:<8}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TextColumn("eta"), TimeRemainingColumn(), console=console) as bar:
-
-        def progress(phase: str, done: int, total: int) -> None:
-            if phase not in tasks:
-                tasks[phase] = bar.add_task(phase, total=max(total, 1))
-            bar.update(tasks[phase], completed=done, total=max(total, 1))
-
-        summary = grasp_labels.run(config, progress=progress, log=lambda message: bar.console.print(message))
+    with phase_bars(console, label_width=8) as (progress, log):
+        summary = grasp_labels.run(config, progress=progress, log=log)
     table = Table(title=f"grasp labels in {summary.path}")
     for column in ("object", "looks", "candidates", "sampler: succeeded / tried", "perturbed: succeeded / tried"):
         table.add_column(column, justify="left" if column == "object" else "right")
