@@ -266,6 +266,9 @@ class StepExecutor:
             if candidate is None:
                 break
             outcome = self._execute(step, grasp_set, candidate)
+            if outcome.stage == "ik":  # no motion plan: nothing moved, so it costs no attempt
+                skipped += 1
+                continue
             attempts.append({"rank": candidate.rank, "success": outcome.success, "stage": outcome.stage,
                              "message": outcome.message})
             if outcome.success:

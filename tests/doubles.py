@@ -62,7 +62,10 @@ class RobotDouble:
 
     def execute_grasp(self, grasp):
         self.calls.append("execute_grasp")
-        ok = self.grasp_results.pop(0) if self.grasp_results else False
+        result = self.grasp_results.pop(0) if self.grasp_results else False
+        if result == "ik":  # the backend found no motion plan and did not move
+            return GraspOutcome(False, "ik", "no plan")
+        ok = bool(result)
         return GraspOutcome(ok, "done" if ok else "lift", "" if ok else "object slipped", 0.1 if ok else 0.0)
 
     def place(self, target):

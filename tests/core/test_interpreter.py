@@ -66,6 +66,17 @@ def test_failed_grasp_falls_back_to_next_ranked_after_looking_again():
     assert pick.details["grasp"]["rank"] == 1, "the second-ranked candidate should have been used"
 
 
+def test_a_grasp_with_no_motion_plan_costs_no_attempt():
+    program = pick_and_place()
+    program.steps[3].max_attempts = 1
+    robot = RobotDouble(grasp_results=["ik", True])  # the best has no plan; the second works
+    finished, events, _ = run(program, robot)
+    assert finished.success, finished.reason
+    assert robot.calls == ["look", "execute_grasp", "execute_grasp", "place"], "no make_safe or new look after 'ik'"
+    pick = next(e for e in events if isinstance(e, StepFinished) and e.step_id == "pick")
+    assert pick.details["grasp"]["rank"] == 1 and len(pick.details["attempts"]) == 1
+
+
 def test_all_attempts_fail_and_robot_is_made_safe():
     program = pick_and_place()
     program.steps[3].max_attempts = 2
