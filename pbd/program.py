@@ -113,7 +113,8 @@ class SelectGraspStep(_Step):
     """'ranked': take the ranker's best on the current scene, falling back to the next on failure.
     'demonstrated': replay the recorded grasp in the object's newly estimated frame (PbD+A)."""
     max_attempts: int = Field(default=3, ge=1, le=20)
-    """How many ranked candidates to try before the step fails."""
+    """How many ranked candidates to execute before the step fails (unreachable ones, and ones with no
+    motion plan, are skipped without costing an attempt)."""
     demonstrated: DemonstratedGrasp | None = None
     """The grasp chosen at demonstration time (recorded by the TUI); needed by strategy 'demonstrated'."""
 
