@@ -1,11 +1,11 @@
 """``pbd bench replay``: does a demonstrated program survive a changed scene? ``ranked`` against ``demonstrated``.
 
-1. **Demonstrate** each program once, scripted, on its base scene (as written): at every select-grasp
-   step take the best-ranked candidate the arm can reach; when its execution or the rest of the program
-   fails, rebuild the world and take the next. The grasp that worked is recorded as the TUI records a
-   user's choice (:func:`pbd.executor.grasp_in_object_frame`: in the object frame estimated from the
-   segment), and the demonstrated program is saved to ``OUT/demonstrations/``. The selections go to the
-   preference store of ``OUT/workspace`` (the user's store is not touched).
+1. **Demonstrate** each program once, scripted, on its base scene (as written), with the camera noise,
+   segmenter and ranker the replays will use, so that the object frame is estimated the same way then
+   and on replay (:func:`sim.replay_demo.demonstrate`: the best-ranked candidate that carries the program
+   through, recorded as the TUI records a user's pick). The demonstrated program is saved to
+   ``OUT/demonstrations/``; the selections go to the preference store of ``OUT/workspace`` (the user's
+   store is not touched).
 2. **Replay** it on ``trials`` perturbed scenes per level (:class:`sim.scene.PerturbLevel`: every object
    moved and turned by the level's sizes, distractors apart and touching the target), once per strategy
    on the same scene from the same start, with the camera's depth noise when asked. Task success is the
@@ -24,13 +24,9 @@ The report (:mod:`sim.replay_report`) is ``results.md``, ``summary.json`` and ``
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import hashlib
 import json
-import math
 import multiprocessing
-import os
 import time
 import zlib
 from dataclasses import dataclass, field, replace
@@ -40,6 +36,7 @@ from typing import Callable, Iterator
 import numpy as np
 
 from pbd.errors import LandmarkNotFound, PbdError, UnreachableError
+from sim.replay_demo import Seen, Watcher, demonstrate, file_sha, frame_error, open_world, registry
 from sim.scene import PerturbLevel
 
 STRATEGIES = ("ranked", "demonstrated")
@@ -56,8 +53,6 @@ LEVELS: dict[str, PerturbLevel] = {
 }
 """The named perturbation levels ``--levels`` knows; others are written ``D_M:TURN_DEG[:APART[:TOUCHING]]``."""
 DEFAULT_LEVELS = ("none", "small", "medium", "large", "xlarge")
-DEMONSTRATION_TRIES = 8
-"""Candidates the scripted demonstrator executes per select-grasp step before giving up."""
 TRIAL_FIELDS = (
     "program", "level", "displacement_m", "turn_deg", "distractors", "touching", "trial", "seed", "noise",
     "strategy", "success", "failed_step", "failed_action", "stage", "error", "message", "attempts",
@@ -94,7 +89,7 @@ class ReplayConfig:
     jobs: int = 1
     seed: int = 0
     segmenter: str | None = None
-    """Segmenter for the replays (None: each program's); the demonstration uses the program's."""
+    """Segmenter for demonstration and replays (None: each program's)."""
     ranker: str | None = None
     """Ranker for demonstration and replays (None: each program's)."""
     out: Path = Path("runs/bench-replay")
@@ -128,195 +123,6 @@ def stable_seed(*parts) -> int:
     return zlib.crc32(":".join(str(p) for p in parts).encode()) & 0x7FFFFFFF
 
 
-def _sha(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
-
-
-# -- one world -----------------------------------------------------------------------------------
-@contextlib.contextmanager
-def _workspace(path: Path | None) -> Iterator[None]:
-    """``PBD_WORKSPACE`` pointed at ``path`` for the block (None: unchanged)."""
-    if path is None:
-        yield
-        return
-    before = os.environ.get("PBD_WORKSPACE")
-    os.environ["PBD_WORKSPACE"] = str(path)
-    try:
-        yield
-    finally:
-        if before is None:
-            os.environ.pop("PBD_WORKSPACE", None)
-        else:
-            os.environ["PBD_WORKSPACE"] = before
-
-
-def _registry():
-    from pbd.plugins import default_registry
-
-    return default_registry()
-
-
-def _object_at(robot, cloud, segment) -> str:
-    """Name of the scene object most of ``segment``'s points belong to ('' when none or not a simulator)."""
-    world = getattr(robot, "world", None)
-    if world is None or cloud.labels is None:
-        return ""
-    labels = np.asarray(cloud.labels).reshape(-1)[segment.indices]
-    labels = labels[labels >= 20]
-    if not len(labels):
-        return ""
-    index = int(np.bincount(labels // 10).argmax()) - 1
-    return world.objects[index - 1].name if 1 <= index <= len(world.objects) else ""
-
-
-def _body_pose(robot, name: str) -> np.ndarray | None:
-    """4x4 true pose of the object called ``name``."""
-    from sim.ground_truth import ground_truth_pose
-
-    if not name:
-        return None
-    pose = ground_truth_pose(robot.world, name)
-    out = np.eye(4)
-    out[:3, :3], out[:3, 3] = pose.rotation, pose.position_m
-    return out
-
-
-@dataclass
-class Seen:
-    """What a generate-grasps step saw: the matched object, its estimated frame and its true pose."""
-
-    object_name: str
-    frame: np.ndarray
-    body: np.ndarray | None
-    landmark_distance: float
-
-    def to_json(self) -> dict:
-        return {"object": self.object_name, "frame": self.frame.round(6).tolist(),
-                "body": None if self.body is None else self.body.round(6).tolist(),
-                "landmark_distance": round(self.landmark_distance, 4)}
-
-    @classmethod
-    def from_json(cls, data: dict) -> "Seen":
-        body = data.get("body")
-        return cls(data["object"], np.array(data["frame"]), None if body is None else np.array(body),
-                   float(data["landmark_distance"]))
-
-
-class _Watcher:
-    """Observer noting, after each generate-grasps step, what it matched (needs ``interpreter`` set)."""
-
-    def __init__(self, robot):
-        self.robot = robot
-        self.interpreter = None
-        self.seen: dict[str, Seen] = {}
-        self.failed = None
-        self.attempts: int | None = None
-
-    def __call__(self, event) -> None:
-        from pbd import features
-        from pbd.events import StepFailed, StepFinished
-
-        if isinstance(event, StepFailed) and self.failed is None:
-            self.failed = event
-        if not isinstance(event, StepFinished):
-            return
-        if event.action == "select-grasp":
-            self.attempts = len(event.details.get("attempts", [])) or None
-        if event.action != "generate-grasps" or self.interpreter is None:
-            return
-        state = self.interpreter.executor.state
-        grasp_set = state.grasp_sets[event.step_id]
-        name = _object_at(self.robot, state.cloud, grasp_set.segment)
-        frame = features.object_frame(grasp_set.segment.points_m, state.up)
-        self.seen[event.step_id] = Seen(name, frame, _body_pose(self.robot, name), grasp_set.match_distance)
-
-
-def _open(program, seed: int | None, level: PerturbLevel | None, noise: bool):
-    backend = _registry().get("backend", "sim")
-    return backend.open(program.scene, seed, level=level, noise=noise)
-
-
-# -- demonstration -------------------------------------------------------------------------------
-def demonstrate(program_path: str, noise: bool, seed: int, ranker: str | None, workspace: Path | None):
-    """The scripted demonstration of one program (module docstring); returns (demonstrated program, info)."""
-    from pbd.executor import grasp_in_object_frame
-    from pbd.interpreter import Interpreter
-    from pbd.loader import load_program
-    from pbd.program import GenerateGraspsStep, SelectGraspStep
-
-    program = load_program(program_path)
-    program = program.model_copy(deep=True)
-    select_steps = [s for s in program.steps if isinstance(s, SelectGraspStep)]
-    start = {s.id: 0 for s in select_steps}
-    """Per select-grasp step: the first candidate not tried yet."""
-    executed = {s.id: 0 for s in select_steps}
-    """Per select-grasp step: candidates executed in vain so far."""
-    chosen: dict[str, dict] = {}
-    log: list[str] = []
-    while all(n < DEMONSTRATION_TRIES for n in executed.values()):
-        with _workspace(workspace), _open(program, None, None, noise) as robot:
-            watcher = _Watcher(robot)
-            interpreter = Interpreter(program, robot, _registry(), overrides={"ranker": ranker}, observers=[watcher],
-                                      chooser_source="replay-bench", seed=seed)
-            watcher.interpreter = interpreter
-            executor = interpreter.executor
-            failed_at: str | None = None
-            for step in program.steps:
-                if isinstance(step, SelectGraspStep):
-                    grasp_set = executor.state.grasp_sets[step.grasps]
-                    failed_at = step.id
-                    for choice in range(start[step.id], len(grasp_set.ranked)):
-                        try:
-                            executor.select_grasp(step, program.step(step.grasps), choice=choice)
-                        except UnreachableError:
-                            start[step.id] = choice + 1
-                            continue  # checked before moving: try the next one in this world
-                        except PbdError as exc:
-                            start[step.id] = choice + 1
-                            executed[step.id] += 1
-                            log.append(f"{step.id}: candidate {choice + 1} failed: {exc}")
-                            break
-                        ranked = grasp_set.ranked[choice]
-                        step.demonstrated = grasp_in_object_frame(ranked.grasp, grasp_set.segment.points_m,
-                                                                  executor.state.up)
-                        chosen[step.id] = {"choice": choice, "candidates": len(grasp_set.ranked),
-                                           "grasp_position_m": ranked.grasp.position_m.round(5).tolist(),
-                                           "grasp_rotation": ranked.grasp.rotation.round(6).tolist(),
-                                           "grasps": step.grasps}
-                        failed_at = None
-                        break
-                    if failed_at is not None and start[step.id] >= len(grasp_set.ranked):
-                        raise ReplayBenchError(f"demonstrating {program_path}: none of the {len(grasp_set.ranked)} "
-                                               f"candidates of step {step.id!r} succeeded ({'; '.join(log[-3:])})")
-                    if failed_at is not None:
-                        break
-                else:
-                    try:
-                        summary, details = interpreter.execute_step(step)
-                    except PbdError as exc:
-                        failed_at = step.id
-                        log.append(f"{step.id}: {exc}")
-                        # a failed place: retry with the next candidate of the select-grasp before it
-                        previous = [s for s in select_steps if program.steps.index(s) < program.steps.index(step)]
-                        if not previous or isinstance(step, GenerateGraspsStep):
-                            raise ReplayBenchError(f"demonstrating {program_path}: step {step.id!r} failed on the "
-                                                   f"base scene: {exc}") from exc
-                        start[previous[-1].id] = chosen.get(previous[-1].id, {}).get("choice", -1) + 1
-                        executed[previous[-1].id] += 1
-                        break
-                    from pbd.events import StepFinished
-
-                    watcher(StepFinished(0, step.id, step.action, 0.0, summary, details))
-            if failed_at is None:
-                info = {"program_file": str(program_path), "program_sha": _sha(Path(program_path)), "noise": noise,
-                        "chosen": chosen, "seen": {k: v.to_json() for k, v in watcher.seen.items()}, "log": log}
-                for step in select_steps:
-                    step.strategy = "demonstrated"
-                return program, info
-    raise ReplayBenchError(f"demonstrating {program_path}: no candidate succeeded on the base scene "
-                           f"({'; '.join(log[-3:]) or 'none reachable'})")
-
-
 # -- one trial -----------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Trial:
@@ -339,20 +145,6 @@ class Trial:
         return (self.program, self.level.name, str(self.trial), self.strategy)
 
 
-def frame_error(demo: Seen, now: Seen, grasp_position_m: np.ndarray) -> tuple[float, float]:
-    """How far the estimated frame's motion is off the object's true motion since the demonstration:
-    the distance (m) between where the two carry the demonstrated grasp point, and the turn (deg)."""
-    if demo.body is None or now.body is None:
-        return math.nan, math.nan
-    true = now.body @ np.linalg.inv(demo.body)
-    estimated = now.frame @ np.linalg.inv(demo.frame)
-    point = np.append(grasp_position_m, 1.0)
-    distance = float(np.linalg.norm((estimated @ point)[:3] - (true @ point)[:3]))
-    turn = estimated[:3, :3] @ true[:3, :3].T
-    degrees = math.degrees(math.atan2(turn[1, 0], turn[0, 0]))
-    return distance, degrees
-
-
 def run_trial(trial: Trial, info: dict) -> dict:
     """Replay one trial; the CSV row (never raises for the trial's own failure, only reports it)."""
     from pbd.cli_run import with_strategy
@@ -368,9 +160,9 @@ def run_trial(trial: Trial, info: dict) -> dict:
     program = with_strategy(load_program(trial.demo_file), trial.strategy, trial.demo_file)
     watcher = None
     try:
-        with _open(program, trial.seed, level, trial.noise) as robot:
-            watcher = _Watcher(robot)
-            interpreter = Interpreter(program, robot, _registry(), observers=[watcher], seed=trial.seed,
+        with open_world(program, trial.seed, level, trial.noise) as robot:
+            watcher = Watcher(robot)
+            interpreter = Interpreter(program, robot, registry(), observers=[watcher], seed=trial.seed,
                                       overrides={"segmenter": trial.segmenter, "ranker": trial.ranker})
             watcher.interpreter = interpreter
             finished = interpreter.run()
@@ -383,7 +175,7 @@ def run_trial(trial: Trial, info: dict) -> dict:
     return {k: row.get(k, "") for k in TRIAL_FIELDS}
 
 
-def _describe(row: dict, watcher: _Watcher, info: dict) -> None:
+def _describe(row: dict, watcher: Watcher, info: dict) -> None:
     failed = watcher.failed
     if failed is not None:
         error = failed.error
@@ -470,11 +262,12 @@ def prepare(config: ReplayConfig, out: Path, log: Callable[[str], None]) -> dict
         meta = target.with_suffix(".json")
         if meta.exists():
             info = json.loads(meta.read_text())
-            if info["program_sha"] != _sha(source):
+            if info["program_sha"] != file_sha(source):
                 raise ReplayBenchError(f"{path} changed since it was demonstrated in {out}; use another --out")
         else:
             log(f"demonstrating {path} on its base scene")
-            program, info = demonstrate(str(source), config.noise, config.seed, config.ranker, out / "workspace")
+            program, info = demonstrate(str(source), config.noise, config.seed, config.ranker, out / "workspace",
+                                        config.segmenter)
             atomic_write_text(target, dump_program(program))
             atomic_write_text(meta, json.dumps(info, indent=2) + "\n")
             for step_id, chosen in info["chosen"].items():

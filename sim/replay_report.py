@@ -81,7 +81,7 @@ def is_perturbed(level) -> bool:
     return bool(level.displacement_m or level.turn_deg or level.distractors or level.touching)
 
 
-def level_label(level, newline: str = " ") -> str:
+def level_label(level, newline: str = ", ") -> str:
     """'4 cm, 25°' and the distractors, for tables and axes."""
     parts = [f"{100 * level.displacement_m:g} cm, {level.turn_deg:g}°"]
     extras = []
@@ -144,27 +144,31 @@ def _failures(rows: list[dict], strategies) -> list[str]:
 
 
 def _frame_errors(config, rows: list[dict]) -> list[str]:
-    lines = ["| level | trials | median error of the carried grasp point (cm) | 90th percentile (cm) | "
-             "median turn error (°) | turn error over 90° |", "|---|---|---|---|---|---|"]
-    for level in config.levels:
-        mine = [r for r in _select(rows, level=level.name, strategy=config.strategies[0]) if r["frame_error_m"] != ""]
-        metres = sorted(float(r["frame_error_m"]) for r in mine if r["frame_error_m"] not in ("", "nan"))
-        degrees = [abs(float(r["frame_error_deg"])) for r in mine if r["frame_error_deg"] not in ("", "nan")]
-        if not metres:
-            continue
-        p90 = metres[min(len(metres) - 1, int(math.ceil(0.9 * len(metres))) - 1)]
-        flips = sum(d > 90 for d in degrees)
-        lines.append(f"| {level.name} ({level_label(level)}) | {len(metres)} | {100 * statistics.median(metres):.1f} | "
-                     f"{100 * p90:.1f} | {statistics.median(degrees):.1f} | {flips} |")
+    """Per program and level: the frame-estimate error at the demonstrated grasp point, and in the turn.
+    Both strategies see the same scene and cloud, so the first strategy's rows stand for both."""
+    lines = ["| program | level | trials | median error at the grasp point (cm) | 90th percentile (cm) | "
+             "median turn error (°) | turn off by more than 90° |", "|---|---|---|---|---|---|---|"]
+    for program in sorted({r["program"] for r in rows}):
+        for level in config.levels:
+            mine = _select(rows, program=program, level=level.name, strategy=config.strategies[0])
+            metres = sorted(float(r["frame_error_m"]) for r in mine if r["frame_error_m"] not in ("", "nan"))
+            degrees = [abs(float(r["frame_error_deg"])) for r in mine if r["frame_error_deg"] not in ("", "nan")]
+            if not metres:
+                continue
+            p90 = metres[min(len(metres) - 1, int(math.ceil(0.9 * len(metres))) - 1)]
+            lines.append(f"| {program} | {level.name} | {len(metres)} | {100 * statistics.median(metres):.1f} | "
+                         f"{100 * p90:.1f} | {statistics.median(degrees):.0f} | {sum(d > 90 for d in degrees)} |")
     return lines
 
 
 def markdown(config, rows: list[dict], summary: dict, meta: dict) -> str:
+    walls = [float(r["wall_s"]) for r in rows if r.get("wall_s") not in (None, "")]
     lines = [
         "# pbd bench replay",
         "",
-        f"- date (UTC): {meta['date_utc']}; machine: {meta['machine']}; wall time {meta['elapsed_s']:.0f} s "
-        f"({meta['trials_run']} trials run, {meta['trials_resumed']} resumed)",
+        f"- date (UTC): {meta['date_utc']}; machine: {meta['machine']}; this invocation {meta['elapsed_s']:.0f} s "
+        f"({meta['trials_run']} trials run, {meta['trials_resumed']} resumed); "
+        f"{len(walls)} trials took {sum(walls):.0f} s of worker time, median {statistics.median(walls) if walls else 0:.1f} s",
         f"- camera depth noise: {'on' if config.noise else 'off'}; segmenter: {config.segmenter or 'the program’s'}; "
         f"ranker: {config.ranker or 'the program’s'}; {config.trials} scenes per program and level; seed {config.seed}",
         "- success: the whole program ran (the place included); brackets: 95% Wilson intervals",
