@@ -6,7 +6,11 @@ cd "$(dirname "$0")/.."
 out=$(mktemp -d)
 pbd=.venv/bin/pbd
 $pbd bench run --quick --out "$out/run"
-$pbd bench segment --quick --out "$out/segment"
+if [ -n "${PBD_MOSD:-}" ] || [ -d ../shared/data/mosd ]; then
+  $pbd bench segment --quick --out "$out/segment"
+else
+  echo "skipping pbd bench segment --quick: no mOSD dataset (set PBD_MOSD or put shared/ beside the clone)"
+fi
 $pbd bench rank --quick
 $pbd bench grasp --quick --out "$out/grasp"
 $pbd bench replay --quick --out "$out/replay"
