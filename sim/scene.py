@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Literal
+from typing import Callable, Literal
 
 import numpy as np
 import yaml
@@ -290,47 +290,29 @@ def perturb(scene: Scene, seed: int | None, level: "PerturbLevel | float | None"
     return scaled.model_copy(update={"perturbation": scene.perturbation.model_copy(deep=True)})
 
 
+_Spot = tuple[tuple[float, float], float]
+"""A proposed place for an object: its (x, y) in the base frame, metres, and its yaw, degrees."""
+_Circle = tuple[float, float, float]
+"""A footprint circle: (x, y, radius), metres."""
+
+
 def _perturb_jitter(scene: Scene, seed: int) -> Scene:
     """The scene's own perturbation (:func:`perturb` with no level)."""
     rng = np.random.default_rng(seed)
     pert = scene.perturbation
-    placed: list[tuple[float, float, float]] = []  # (x, y, footprint radius)
-    objects: list[ObjectSpec] = []
-    for obj in scene.objects:
-        radius = obj.resolved_kind().footprint_radius_m
-        new = obj
-        if obj.perturb:
-            for _ in range(50):
-                dx, dy = rng.uniform(-pert.position_jitter_m, pert.position_jitter_m, size=2)
-                yaw = obj.yaw_deg + rng.uniform(-pert.yaw_jitter_deg, pert.yaw_jitter_deg)
-                xy = (obj.position_m[0] + dx, obj.position_m[1] + dy)
-                if _on_table(scene, xy, radius) and _free(placed, xy, radius, pert.clearance_m):
-                    new = obj.model_copy(update={"position_m": _round(xy), "yaw_deg": round(float(yaw), 2)})
-                    break
-        placed.append((*new.position_m, radius))
-        objects.append(new)
-    used = [o.resolved_kind().rgba for o in objects if o.resolved_kind().rgba is not None]
-    colours = [c for c in DISTRACTOR_COLOURS if all(_colour_distance(c, u[:3]) > 0.35 for u in used)]
+
+    def jitter(obj: ObjectSpec) -> _Spot:
+        dx, dy = rng.uniform(-pert.position_jitter_m, pert.position_jitter_m, size=2)
+        yaw = obj.yaw_deg + rng.uniform(-pert.yaw_jitter_deg, pert.yaw_jitter_deg)
+        return (obj.position_m[0] + dx, obj.position_m[1] + dy), yaw
+
+    objects, placed = _move_objects(scene, jitter, tries=50)
+    colours = _distractor_colours(objects)
     n = int(rng.integers(pert.distractors[0], pert.distractors[1] + 1))
     for i in range(n):
-        kind = object_kind(pert.distractor_kinds[int(rng.integers(len(pert.distractor_kinds)))])
-        colour = colours[int(rng.integers(len(colours)))] if colours and kind.shape != "urdf" else None
-        radius = kind.footprint_radius_m
-        for _ in range(100):
-            xy = (rng.uniform(*pert.region_x_m), rng.uniform(*pert.region_y_m))
-            yaw = rng.uniform(-180.0, 180.0)
-            if (
-                math.hypot(*xy) <= pert.max_reach_m
-                and _on_table(scene, xy, radius)
-                and _free(placed, xy, radius, pert.clearance_m)
-                and all(math.dist(xy, z.centre_m) > z.radius_m + radius for z in pert.keep_clear)
-            ):
-                objects.append(ObjectSpec(
-                    name=f"distractor-{i + 1}", kind=kind.name, position_m=_round(xy), yaw_deg=round(float(yaw), 2),
-                    rgba=colour, distractor=True,
-                ))
-                placed.append((*xy, radius))
-                break
+        kind, colour = _draw_distractor(rng, pert, colours)
+        _add_distractor(scene, objects, placed, f"distractor-{i + 1}", kind, colour,
+                        lambda: _anywhere(rng, pert), tries=100)
     return scene.model_copy(update={"objects": objects, "seed": seed}, deep=True)
 
 
@@ -338,73 +320,120 @@ def _perturb_level(scene: Scene, seed: int, level: PerturbLevel) -> Scene:
     """:func:`perturb` by a :class:`PerturbLevel`: exact moves and turns, then touching and far distractors."""
     rng = np.random.default_rng(seed)
     pert = scene.perturbation
-    placed: list[tuple[float, float, float]] = []  # (x, y, footprint radius)
-    objects: list[ObjectSpec] = []
-    for obj in scene.objects:
-        radius = obj.resolved_kind().footprint_radius_m
-        new = obj
-        if obj.perturb:
-            for _ in range(200):
-                heading = rng.uniform(-math.pi, math.pi)
-                yaw = obj.yaw_deg + level.turn_deg * float(rng.choice((-1.0, 1.0)))
-                xy = (obj.position_m[0] + level.displacement_m * math.cos(heading),
-                      obj.position_m[1] + level.displacement_m * math.sin(heading))
-                if _on_table(scene, xy, radius) and _free(placed, xy, radius, pert.clearance_m):
-                    new = obj.model_copy(update={"position_m": _round(xy), "yaw_deg": round(float(yaw), 2)})
-                    break
-            else:
-                raise SceneError(scene.name, f"object {obj.name!r} cannot move {level.displacement_m} m "
-                                 f"without leaving the table or meeting another object")
-        placed.append((*new.position_m, radius))
-        objects.append(new)
-    used = [o.resolved_kind().rgba for o in objects if o.resolved_kind().rgba is not None]
-    colours = [c for c in DISTRACTOR_COLOURS if all(_colour_distance(c, u[:3]) > 0.35 for u in used)]
 
-    def draw_kind():
-        kind = object_kind(pert.distractor_kinds[int(rng.integers(len(pert.distractor_kinds)))])
-        colour = colours[int(rng.integers(len(colours)))] if colours and kind.shape != "urdf" else None
-        return kind, colour
+    def shift(obj: ObjectSpec) -> _Spot:
+        heading = rng.uniform(-math.pi, math.pi)
+        yaw = obj.yaw_deg + level.turn_deg * float(rng.choice((-1.0, 1.0)))
+        return (obj.position_m[0] + level.displacement_m * math.cos(heading),
+                obj.position_m[1] + level.displacement_m * math.sin(heading)), yaw
 
-    def allowed(xy, radius: float, others) -> bool:
-        return (math.hypot(*xy) <= pert.max_reach_m and _on_table(scene, xy, radius)
-                and _free(others, xy, radius, pert.clearance_m)
-                and all(math.dist(xy, z.centre_m) > z.radius_m + radius for z in pert.keep_clear))
+    def stuck(obj: ObjectSpec) -> SceneError:
+        return SceneError(scene.name, f"object {obj.name!r} cannot move {level.displacement_m} m "
+                          f"without leaving the table or meeting another object")
 
+    objects, placed = _move_objects(scene, shift, tries=200, stuck=stuck)
+    colours = _distractor_colours(objects)
     if level.touching:
         index = _target_index(scene, level)
         target, target_kind = objects[index], objects[index].resolved_kind()
         others = [c for i, c in enumerate(placed) if i != index]
         for i in range(level.touching):
-            kind, colour = draw_kind()
-            for _ in range(300):
+            kind, colour = _draw_distractor(rng, pert, colours)
+
+            def against() -> _Spot:
                 heading = rng.uniform(-math.pi, math.pi)
                 yaw = rng.uniform(-180.0, 180.0)
                 u = np.array([math.cos(heading), math.sin(heading)])
                 reach = (_support_m(target_kind, target.yaw_deg, u) + _support_m(kind, yaw, -u) + TOUCH_GAP_M)
-                xy = tuple(np.asarray(target.position_m) + reach * u)
-                if allowed(xy, kind.footprint_radius_m, others):
-                    objects.append(ObjectSpec(
-                        name=f"touching-{i + 1}", kind=kind.name, position_m=_round(xy),
-                        yaw_deg=round(float(yaw), 2), rgba=colour, distractor=True))
-                    placed.append((*xy, kind.footprint_radius_m))
-                    others.append((*xy, kind.footprint_radius_m))
-                    break
-            else:
+                return tuple(np.asarray(target.position_m) + reach * u), yaw
+
+            circle = _add_distractor(scene, objects, placed, f"touching-{i + 1}", kind, colour, against,
+                                     tries=300, others=others)
+            if circle is None:
                 raise SceneError(scene.name, f"no room for a {kind.name} touching {target.name!r}")
+            others.append(circle)
     for i in range(level.distractors):
-        kind, colour = draw_kind()
-        for _ in range(300):
-            xy = (rng.uniform(*pert.region_x_m), rng.uniform(*pert.region_y_m))
-            yaw = rng.uniform(-180.0, 180.0)
-            if allowed(xy, kind.footprint_radius_m, placed):
-                objects.append(ObjectSpec(
-                    name=f"distractor-{i + 1}", kind=kind.name, position_m=_round(xy), yaw_deg=round(float(yaw), 2),
-                    rgba=colour, distractor=True))
-                placed.append((*xy, kind.footprint_radius_m))
-                break
-        else:
+        kind, colour = _draw_distractor(rng, pert, colours)
+        if _add_distractor(scene, objects, placed, f"distractor-{i + 1}", kind, colour,
+                           lambda: _anywhere(rng, pert), tries=300) is None:
             raise SceneError(scene.name, f"no room for distractor {i + 1} of {level.distractors}")
     return scene.model_copy(update={"objects": objects, "seed": seed}, deep=True)
+
+
+def _first_fit(propose: Callable[[], _Spot], fits: Callable[[tuple[float, float]], bool], tries: int) -> _Spot | None:
+    """The first of up to ``tries`` spots from ``propose`` whose (x, y) ``fits``; None when none does.
+
+    ``propose`` draws all its random numbers before the test, so a seed always draws the same sequence.
+    """
+    for _ in range(tries):
+        xy, yaw_deg = propose()
+        if fits(xy):
+            return xy, yaw_deg
+    return None
+
+
+def _move_objects(scene: Scene, propose: Callable[[ObjectSpec], _Spot], tries: int,
+                  stuck: Callable[[ObjectSpec], SceneError] | None = None) -> tuple[list[ObjectSpec], list[_Circle]]:
+    """The scene's objects in order, each perturbable one moved to the first of ``tries`` spots from
+    ``propose`` that is on the table and ``clearance_m`` clear of the objects before it, and their
+    footprint circles. Where no spot fits, ``stuck(obj)`` is raised, or with no ``stuck`` the object stays.
+    """
+    clearance_m = scene.perturbation.clearance_m
+    placed: list[_Circle] = []
+    objects: list[ObjectSpec] = []
+    for obj in scene.objects:
+        radius = obj.resolved_kind().footprint_radius_m
+        new = obj
+        if obj.perturb:
+            spot = _first_fit(lambda: propose(obj),
+                              lambda xy: _on_table(scene, xy, radius) and _free(placed, xy, radius, clearance_m), tries)
+            if spot is not None:
+                new = obj.model_copy(update={"position_m": _round(spot[0]), "yaw_deg": round(float(spot[1]), 2)})
+            elif stuck is not None:
+                raise stuck(obj)
+        placed.append((*new.position_m, radius))
+        objects.append(new)
+    return objects, placed
+
+
+def _distractor_colours(objects: list[ObjectSpec]) -> list[tuple[float, float, float]]:
+    """The :data:`DISTRACTOR_COLOURS` not close to any of ``objects``' colours."""
+    used = [o.resolved_kind().rgba for o in objects if o.resolved_kind().rgba is not None]
+    return [c for c in DISTRACTOR_COLOURS if all(_colour_distance(c, u[:3]) > 0.35 for u in used)]
+
+
+def _draw_distractor(rng: np.random.Generator, pert: Perturbation,
+                     colours: list[tuple[float, float, float]]) -> tuple[catalog.ObjectKind, tuple[float, ...] | None]:
+    """A distractor kind from ``distractor_kinds`` and a colour from ``colours`` (None: the kind's own)."""
+    kind = object_kind(pert.distractor_kinds[int(rng.integers(len(pert.distractor_kinds)))])
+    colour = colours[int(rng.integers(len(colours)))] if colours and kind.shape != "urdf" else None
+    return kind, colour
+
+
+def _anywhere(rng: np.random.Generator, pert: Perturbation) -> _Spot:
+    """A spot anywhere in the distractor region, turned any way."""
+    xy = (rng.uniform(*pert.region_x_m), rng.uniform(*pert.region_y_m))
+    return xy, rng.uniform(-180.0, 180.0)
+
+
+def _add_distractor(scene: Scene, objects: list[ObjectSpec], placed: list[_Circle], name: str,
+                    kind: catalog.ObjectKind, colour: tuple[float, ...] | None, propose: Callable[[], _Spot],
+                    tries: int, others: list[_Circle] | None = None) -> _Circle | None:
+    """Add a distractor at the first of ``tries`` spots from ``propose`` that is reachable, on the table,
+    ``clearance_m`` clear of ``others`` (default: every object ``placed``) and out of the ``keep_clear``
+    discs, to ``objects`` and its footprint circle to ``placed``; the circle, or None when no spot fits."""
+    pert, radius = scene.perturbation, kind.footprint_radius_m
+    spot = _first_fit(propose, lambda xy: (
+        math.hypot(*xy) <= pert.max_reach_m and _on_table(scene, xy, radius)
+        and _free(placed if others is None else others, xy, radius, pert.clearance_m)
+        and all(math.dist(xy, z.centre_m) > z.radius_m + radius for z in pert.keep_clear)), tries)
+    if spot is None:
+        return None
+    xy, yaw = spot
+    objects.append(ObjectSpec(name=name, kind=kind.name, position_m=_round(xy), yaw_deg=round(float(yaw), 2),
+                              rgba=colour, distractor=True))
+    placed.append((*xy, radius))
+    return placed[-1]
 
 
 def _target_index(scene: Scene, level: PerturbLevel) -> int:
