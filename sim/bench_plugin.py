@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from pbd.plugins import hookimpl
+from sim.cli_options import add_image_option
 
 
 @hookimpl
@@ -31,7 +32,7 @@ def pbd_add_commands(commands, bench):
     p.add_argument("--selections", type=int, default=4, help="demonstrator selections per trained object (default: 4)")
     p.add_argument("--segmenter", default="oracle", help="segmenter for the look (default: oracle)")
     p.add_argument("--sampler", default="antipodal", help="grasp sampler (default: antipodal)")
-    p.add_argument("--image", default="640x480", metavar="WxH", help="head camera image size (default: 640x480)")
+    add_image_option(p)
     p.set_defaults(func=main)
 
 
@@ -39,16 +40,12 @@ def config_from_args(args: argparse.Namespace):
     from sim.grasp_bench import BenchConfig, BenchError, quick
     from sim.grasp_trial import RigSettings
 
-    try:
-        width, height = (int(v) for v in args.image.lower().split("x"))
-    except ValueError:
-        raise BenchError(f"--image must be WIDTHxHEIGHT, e.g. 320x240, got {args.image!r}") from None
     if args.poses < 1 or args.jobs < 1 or args.selections < 0:
         raise BenchError("--poses and --jobs must be at least 1, --selections at least 0")
     rankers = tuple(r.strip() for r in args.rankers.split(",") if r.strip())
     config = BenchConfig(objects=args.objects, poses=args.poses, rankers=rankers, out=args.out, jobs=args.jobs,
                          seed=args.seed, selections=args.selections,
-                         rig=RigSettings(image_px=(width, height), segmenter=args.segmenter, sampler=args.sampler))
+                         rig=RigSettings(image_px=args.image, segmenter=args.segmenter, sampler=args.sampler))
     return quick(config) if args.quick else config
 
 

@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from pbd.plugins import hookimpl
+from sim.cli_options import add_image_option
 
 
 def _ranker_subcommands(commands: argparse._SubParsersAction) -> argparse._SubParsersAction:
@@ -48,20 +49,16 @@ def pbd_add_commands(commands, bench):
                    help="workspace folder (default: $PBD_WORKSPACE or ./workspace)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes, each with its own world (default: 1)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--image", default="640x480", metavar="WxH", help="head camera image size (default: 640x480)")
+    add_image_option(p)
     p.set_defaults(func=main)
 
 
 def config_from_args(args: argparse.Namespace):
-    from sim.grasp_labels import LabelConfig, LabelError
+    from sim.grasp_labels import LabelConfig
 
-    try:
-        width, height = (int(v) for v in args.image.lower().split("x"))
-    except ValueError:
-        raise LabelError(f"--image must be WIDTHxHEIGHT, e.g. 320x240, got {args.image!r}") from None
     return LabelConfig(objects=tuple(args.objects), poses=args.poses, per_look=args.per_look,
                        perturbed=args.perturbed, out=args.out,
-                       workspace=args.workspace, jobs=args.jobs, seed=args.seed, image_px=(width, height))
+                       workspace=args.workspace, jobs=args.jobs, seed=args.seed, image_px=args.image)
 
 
 def main(args: argparse.Namespace) -> int:

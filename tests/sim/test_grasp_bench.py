@@ -167,5 +167,5 @@ def test_cli_command_registers_through_the_plugin_hook(tmp_path):
     assert args.func is sim.bench_plugin.main
     assert (config.objects, config.poses, config.rankers, config.jobs) == ("quick", 2, ("random", "pairwise"), 2)
     assert config.rig.image_px == (320, 240)
-    with pytest.raises(BenchError, match="WIDTHxHEIGHT"):
-        config_from_args(parser.parse_args(["bench", "grasp", "--image", "big"]))
+    with pytest.raises(SystemExit):  # a bad --image is a usage error (the message: tests/sim/test_cli_options.py)
+        parser.parse_args(["bench", "grasp", "--image", "big"])
