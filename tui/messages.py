@@ -26,6 +26,14 @@ class SceneClicked(Message):
 
 
 @dataclass
+class GraspClicked(Message):
+    """The user clicked in Grasp Selection's drawing on or near the arrow of candidate ``index``
+    (0: the ranker's best)."""
+
+    index: int
+
+
+@dataclass
 class ProgramSaved(Message):
     path: Path
 

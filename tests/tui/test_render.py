@@ -1,4 +1,5 @@
-"""The half-block drawing: canvas output, viewport mapping, grasp arrows and the zoomed crop."""
+"""The half-block drawing: canvas output, viewport mapping, grasp arrows, the zoomed crop and which
+arrow a click lands on."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ from plugins.segment_oracle import OracleSegmenter
 from tests.tui import doubles
 from tui.render.canvas import UPPER_HALF, Canvas
 from tui.render.scene import (BEST_COLOUR, CURRENT_COLOUR, GRIPPER_COLOUR, Viewport, grasp_arrow_px, grasp_canvas,
-                              grasp_crop, pixel_point_m, scene_canvas, segment_pixel_box)
+                              grasp_crop, grasp_near, grasp_viewport, pixel_point_m, scene_canvas,
+                              segment_pixel_box)
 
 
 @pytest.fixture(scope="module")
@@ -70,6 +72,21 @@ def test_arrow_head_is_the_grasped_point(scene):
     tail, head = grasp_arrow_px(cloud, view, grasps[0])
     assert head == pytest.approx(cloud.camera.project(grasps[0].position_m[None])[0])
     assert np.linalg.norm(tail - head) > 1, "the shaft has a length"
+
+
+@pytest.mark.parametrize("cell, max_cells, expected", [
+    ((58, 22), 3.0, 3),     # on the middle of candidate 3's shaft (horizontal, x 43 to 74, y 22.9 cells)
+    ((58, 25), 3.0, 3),     # 2.4 cells below it: still within reach
+    ((58, 27), 3.0, None),  # 4.4 cells below it: out of reach
+    ((58, 27), 5.0, 3),     # ... unless the reach is larger
+    ((27, 22), 3.0, 4),     # on candidate 4's shaft, which points the other way from the same head
+    ((80, 0), 3.0, None),   # a corner, far from every arrow
+])
+def test_the_arrow_nearest_a_click(scene, cell, max_cells, expected):
+    cloud, segmentation, grasps = scene
+    view = grasp_viewport(cloud, segmentation.segments[0], grasps, 86, 88)
+    got = grasp_near(cloud, view, grasps, cell, max_cells)
+    assert got == expected, f"cell {cell} within {max_cells} cells: expected candidate {expected}, got {got}"
 
 
 def test_pixel_point_on_the_table(scene):

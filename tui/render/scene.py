@@ -188,13 +188,39 @@ def grasp_crop(cloud: PointCloud, segment: Segment, grasps: list[Grasp], aspect:
     return cu - half_w, cv - half_h, cu + half_w, cv + half_h
 
 
+def grasp_viewport(cloud: PointCloud, segment: Segment, grasps: list[Grasp], width_px: int,
+                   height_px: int) -> Viewport:
+    """Where :func:`grasp_canvas` puts the camera image on a canvas of ``width_px`` x ``height_px``."""
+    return Viewport.fit(grasp_crop(cloud, segment, grasps, width_px / max(height_px, 1)), width_px, height_px)
+
+
+def grasp_near(cloud: PointCloud, view: Viewport, grasps: list[Grasp], cell: tuple[int, int],
+               max_cells: float = 3.0) -> int | None:
+    """Index of the grasp whose arrow (tail to head, as drawn) passes nearest the centre of terminal
+    cell (col, row), if within ``max_cells`` cells; None when none is that near or there is no camera.
+    Distances count a cell's width and height as one each (a cell is two canvas pixels high)."""
+    if cloud.camera is None or not grasps:
+        return None
+    point = np.array([cell[0], 2 * cell[1] + 0.5]) * (1.0, 0.5)  # the cell's centre, in cells
+    best, best_cells = None, max_cells
+    for i, grasp in enumerate(grasps):
+        tail, head = grasp_arrow_px(cloud, view, grasp) * (1.0, 0.5)
+        if not (np.isfinite(tail).all() and np.isfinite(head).all()):
+            continue
+        shaft = head - tail
+        t = float(np.clip(np.dot(point - tail, shaft) / max(float(np.dot(shaft, shaft)), 1e-12), 0.0, 1.0))
+        distance = float(np.hypot(*(tail + t * shaft - point)))
+        if distance <= max_cells and (best is None or distance < best_cells):  # a tie: the better ranked
+            best, best_cells = i, distance
+    return best
+
+
 def grasp_canvas(cloud: PointCloud, segmentation: Segmentation | None, segment: Segment, grasps: list[Grasp],
                  current: int, cols: int, rows: int, best: int = 0) -> Canvas:
     """The Grasp Selection drawing: zoomed on ``segment``, every candidate an arrow, the ranker's best
     (index ``best``) in green, the ``current`` one in white with the gripper drawn at it."""
     canvas = Canvas.blank(cols, rows, BACKGROUND)
-    crop = grasp_crop(cloud, segment, grasps, canvas.width_px / max(canvas.height_px, 1))
-    view = Viewport.fit(crop, canvas.width_px, canvas.height_px)
+    view = grasp_viewport(cloud, segment, grasps, canvas.width_px, canvas.height_px)
     draw_image(canvas, cloud, segmentation, view, selected=segment.id, dim_others=True)
     if cloud.camera is None:
         canvas.label(1, 1, "no camera model: grasps cannot be drawn")

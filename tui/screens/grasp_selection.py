@@ -1,6 +1,7 @@
 """Grasp Selection: the picked object zoomed in, its ranked candidates drawn as arrows (the shaft along
 the wrist axis, the head at the grasped point), the ranker's best in green, the gripper drawn at the
-highlighted one. Enter returns the chosen index; Escape returns None."""
+highlighted one. The keys or a click on (or near) an arrow highlight a candidate; Enter returns the
+highlighted index; Escape returns None."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from textual.widgets import Footer, Header, Static
 from pbd.cloud import PointCloud
 from pbd.segment import Segmentation
 from pbd.state import GraspSet
+from tui.messages import GraspClicked
 from tui.widgets.candidate_table import CandidateTable
 from tui.widgets.grasp_view import GraspView
 
@@ -46,7 +48,7 @@ class GraspSelectionScreen(Screen[int | None]):
                 yield Static(id="about")
                 yield CandidateTable(self.grasp_set, id="candidates")
                 yield Static("green: the ranker's best · white: highlighted · cyan: the gripper · yellow: others\n"
-                             "↑↓ or ←→ move, b best, Enter select and execute, Escape cancel", id="legend")
+                             "↑↓ ←→ or a click on an arrow move, b best, Enter select and execute, Escape cancel", id="legend")
         yield Footer()
 
     def on_mount(self) -> None:
@@ -80,6 +82,9 @@ class GraspSelectionScreen(Screen[int | None]):
 
     def on_data_table_row_selected(self, event: CandidateTable.RowSelected) -> None:
         self.dismiss(event.cursor_row)
+
+    def on_grasp_clicked(self, message: GraspClicked) -> None:
+        self._show(message.index)
 
     def action_move(self, delta: int) -> None:
         self._show(self.current + delta)

@@ -41,8 +41,8 @@ The segmenter, sampler and ranker are chosen at the top right.
 ## Grasp Selection
 The object zoomed in. Each candidate is an arrow: the shaft runs along the wrist axis and the head is
 the point the fingers close on. **Green** is the ranker's best, **white** the highlighted candidate, with
-the gripper drawn in **cyan**; the others are **yellow**. `↑`/`↓` or `←`/`→` move, `b` goes back to the
-best, `Enter` selects and executes, `Escape` cancels (nothing is recorded). The table lists each
+the gripper drawn in **cyan**; the others are **yellow**. `↑`/`↓` or `←`/`→` move, as does a click on
+(or within three cells of) an arrow; `b` goes back to the best, `Enter` selects and executes, `Escape` cancels (nothing is recorded). The table lists each
 candidate's score and its five metrics (lower is better).
 
 ## Adapt (the editor)
@@ -50,8 +50,9 @@ Steps on the left, the highlighted step's fields on the right. `i` insert a step
 one · `c` copy · `x` delete · `K`/`J` (or `ctrl+↑`/`ctrl+↓`) move · `e` or `Enter` edit the fields ·
 `ctrl+z` undo · `ctrl+y` redo · `ctrl+s` save · `r` run · `D` description · `S` scene. Fields take YAML values such as `[0.7, 0.1]`
 or `table`; they are checked as you type with the same messages as `pbd validate`, and applied on
-`Enter` or when you leave the field. `relative_to` and `object` can be set from a list: a fixed
-frame or the object of another step. The plugins at the top are the program's defaults; segment and
+`Enter` or when you leave the field. Fields with a fixed set of values (select-grasp's `strategy`,
+gripper's `command`) are drop-downs, applied as soon as you choose. `relative_to` and `object` can
+be set from a list: a fixed frame or the object of another step. The plugins at the top are the program's defaults; segment and
 generate-grasps steps can override them.
 
 ## Run

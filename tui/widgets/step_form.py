@@ -1,16 +1,18 @@
 """The form for one step: a field per schema field, validated as you type with the loader's checks.
 
-Text fields hold YAML (``[0.7, 0.1]``, ``table``, ``{dimensions_m: [...], color_lab: [...]}``); the
-reference frame / target object and per-step plugins are chosen from lists. A change is checked at
-each key press (the messages are the loader's) and applied to the document on Enter or when the
-field loses focus; the document keeps it undoable.
+Text fields hold YAML (``[0.7, 0.1]``, ``table``, ``{dimensions_m: [...], color_lab: [...]}``); a
+field whose schema type is a ``Literal`` (``strategy``, ``command``), the reference frame / target
+object and per-step plugins are chosen from lists. A typed change is checked at each key press (the
+messages are the loader's) and applied to the document on Enter or when the field loses focus; a
+choice from a list is applied at once; the document keeps either undoable.
 """
 
 from __future__ import annotations
 
 import asyncio
 from dataclasses import dataclass
-from typing import Any
+from types import NoneType, UnionType
+from typing import Any, Literal, Union, get_args, get_origin
 
 import yaml
 from textual.app import ComposeResult
@@ -50,6 +52,37 @@ def parse_text(text: str) -> Any:
     except yaml.YAMLError as exc:
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ValueError(f"not valid YAML: {problem}") from None
+
+
+def literal_values(annotation: Any) -> tuple | None:
+    """The values a field may hold when its type is a ``Literal`` (``Literal["ranked", "demonstrated"]``,
+    also ``| None``); None for any other type (``Literal["table"] | Vector3`` stays a text field)."""
+    args = get_args(annotation) if get_origin(annotation) in (Union, UnionType) else (annotation,)
+    values: list = []
+    for arg in args:
+        if arg is NoneType:
+            continue
+        if get_origin(arg) is not Literal:
+            return None
+        values += get_args(arg)
+    return tuple(values) or None
+
+
+def literal_select(name: str, field, value: Any, values: tuple) -> Select:
+    """A drop-down of ``values`` for field ``name`` showing ``value`` (the default when None). A value
+    the schema does not allow (from the file) is listed too, so the loader's message beside it makes
+    sense. The options are indices into ``select.choice_values``."""
+    default = None if field.is_required() else field.get_default()
+    choices = ([None] if not field.is_required() and default is None else []) + list(values)
+    shown = value if value is not None else default
+    if shown is not None and shown not in choices:
+        choices.append(shown)
+    labels = ["(none)" if v is None else yaml_text(v) + (" (default)" if v == default else "") for v in choices]
+    current = next((i for i, v in enumerate(choices) if v == shown), Select.NULL)
+    select = Select(list(zip(labels, range(len(choices)))), value=current, allow_blank=current is Select.NULL,
+                    prompt=f"choose {name}…", name=f"choice:{name}", compact=True)
+    select.choice_values = choices
+    return select
 
 
 def frame_choices(document: ProgramDocument, index: int, key: str, action: str) -> list[tuple[str, Any]]:
@@ -147,7 +180,10 @@ class StepForm(VerticalScroll):
         out = [Label(name + ("" if not field.is_required() else " (required)"), classes="field")]
         doc = (field.description or "").replace("\n", " ")
         value = step.get(name)
-        if name in PLUGIN_FIELDS and action in ("segment", "generate-grasps"):
+        values = literal_values(field.annotation)
+        if values is not None:
+            out.append(literal_select(name, field, value, values))
+        elif name in PLUGIN_FIELDS and action in ("segment", "generate-grasps"):
             names = list(self.installed.get(PLUGIN_FIELDS[name], []))
             if value and value not in names:
                 names.append(value)
@@ -254,6 +290,9 @@ class StepForm(VerticalScroll):
         elif sid.startswith("frame:"):
             key = sid.removeprefix("frame:")
             value = event.select.frame_choices[event.value][1]
+        elif sid.startswith("choice:"):
+            key = sid.removeprefix("choice:")
+            value = event.select.choice_values[event.value]
         else:
             return
         step = self.document.steps[self.index]
@@ -261,4 +300,7 @@ class StepForm(VerticalScroll):
         field = model.model_fields.get(key) if model else None
         current = step.get(key, None if field is None or field.is_required() else field.get_default())
         if value != current:
+            if sid.startswith("choice:") and field is not None and not field.is_required() and \
+                    value == field.get_default():
+                value = None  # the default: remove the key, as emptying a text field does
             self.post_message(FieldCommitted(self.index, key, value))
