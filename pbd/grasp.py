@@ -9,14 +9,30 @@ import numpy as np
 
 @dataclass(frozen=True)
 class GripperGeometry:
-    """Parallel-jaw gripper dimensions used by samplers (defaults: the Fetch gripper, as in
-    fetch_grasp_suggestion / agile_grasp)."""
+    """Parallel-jaw gripper dimensions used by samplers. The defaults are the Fetch gripper as its
+    URDF models it (fetch_description's finger and gripper_link meshes), in ``gripper_link``'s frame:
+    x the approach, y the closing direction, z the hand axis; the origin is the centre of the finger
+    pads."""
 
-    finger_width_m: float = 0.013
-    hand_outer_diameter_m: float = 0.126
-    hand_depth_m: float = 0.024
+    finger_width_m: float = 0.0144
+    """Thickness of one finger across the closing direction."""
+    hand_outer_diameter_m: float = 0.1288
+    """Fully open, from the outside of one finger to the outside of the other."""
+    hand_depth_m: float = 0.060
+    """Finger length along the approach, fingertips to the palm (the finger mesh spans x = -0.029 to
+    +0.031 m; the palm, gripper_link's body, begins at x = -0.032 m)."""
+    tip_offset_m: float = 0.031
+    """How far the fingertips lie ahead of the grasp origin along the approach."""
+    finger_height_m: float = 0.0264
+    """Height of a finger along the hand axis."""
+    palm_width_m: float = 0.126
+    """Extent of the palm body across the closing direction."""
+    palm_height_m: float = 0.080
+    """Extent of the palm body along the hand axis."""
     init_bite_m: float = 0.005
     hand_height_m: float = 0.058
+    """Thickness of the closing region along the hand axis, centred on the grasp point (agile_grasp's
+    ``hand_height``; points this close to the hand's mid-plane count for collisions too)."""
     max_opening_m: float = 0.10
     """Widest opening between the finger pads (two fingers of 0.05 m travel each)."""
     pregrasp_offset_m: float = 0.10
@@ -30,8 +46,8 @@ FETCH_GRIPPER = GripperGeometry()
 class Grasp:
     """A gripper pose in the base frame.
 
-    The pose is that of the Fetch's ``gripper_link``: its origin lies between the finger pads
-    (the grasped point), its x axis is the approach direction (from the wrist towards the fingertips),
+    The pose is that of the Fetch's ``gripper_link``: its origin is the centre of the finger pads
+    (on a low object, which the fingertips close on, it may lie above the object), its x axis is the approach direction (from the wrist towards the fingertips),
     its y axis the closing direction (the fingers move along ±y), z completes the frame.
     """
 

@@ -23,10 +23,10 @@ def gripper_outline_m(grasp: Grasp, opening_m: float | None = None) -> list[np.n
     g = FETCH_GRIPPER
     half = (opening_m or max(grasp.width_m, 0.04) + 0.02) / 2.0
     a, c, p = grasp.approach, grasp.closing, grasp.position_m
-    palm = p - a * (g.hand_depth_m + 0.02)
+    palm = p - a * (g.hand_depth_m - g.tip_offset_m)
     shaft = [grasp.pregrasp_position_m(), palm]
     palm_line = [palm + c * half, palm - c * half]
-    fingers = [[palm + c * s * half, p + a * 0.02 + c * s * half] for s in (1.0, -1.0)]
+    fingers = [[palm + c * s * half, p + a * g.tip_offset_m + c * s * half] for s in (1.0, -1.0)]
     return [np.array(shaft), np.array(palm_line)] + [np.array(f) for f in fingers]
 
 

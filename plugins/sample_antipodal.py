@@ -3,7 +3,7 @@
 Over the environment cloud pc_e (the scene in the object's box padded by 0.03 m):
 
 1. Voxelise: the object's points at 0.003 m (voxel centroids, for normals and the antipodal test);
-   all of pc_e, object included, at 0.006 m for collision checks (fingers are 0.013 m wide).
+   all of pc_e, object included, at 0.006 m for collision checks (fingers are 0.014 m wide).
 2. Object normals by PCA over at most 30 nearest neighbours within 0.03 m, oriented towards the
    camera when the cloud says where it is (``cloud.camera``, or the origin of a camera-frame
    cloud), otherwise away from the object's centroid.
@@ -15,11 +15,12 @@ Over the environment cloud pc_e (the scene in the object's box padded by 0.03 m)
    45 degrees, agile_grasp's angles), plus one straight down the table normal when the axis is not
    steep and no angle already gives it, and 10 finger placements across the closing direction, all
    in one padded array per sample. Within the hand height (0.058 m) about the sample, a hand is kept
-   when: the fingers (0.013 m wide, 0.1 m apart inside, 0.126 m outside) and a palm block of
-   ``palm_depth_m`` behind them are free of points with the fingertips ``init_bite`` (0.005 m) past
-   the first surface between the fingers; that surface is within a finger length of the sample;
-   pushing the hand in (until a finger would touch a point, at most the finger length 0.024 m, where
-   the palm meets the object) is not stopped by the object itself (the object must lie between the
+   when: the fingers (the URDF's: 0.014 m wide, 0.1 m apart inside, 0.129 m outside, 0.06 m long)
+   and a palm block of ``palm_depth_m`` behind them are free of points with the fingertips ``init_bite`` (0.005 m) past
+   the first surface between the fingers; that surface is within the grasp depth of the sample;
+   pushing the hand in (until a finger would touch a point, at most ``grasp_depth_m``, 0.024 m, the
+   Fetch's hand depth in agile_grasp, past the first surface: the object is held by the outer part
+   of the fingers) is not stopped by the object itself (the object must lie between the
    fingers, not under a fingertip); the closing region holds points, at least
    ``min_object_fraction`` of them the object's and ``min_region_points`` fine object points. Among
    the feasible placements the one best centred on the object is taken.
@@ -38,8 +39,8 @@ Over the environment cloud pc_e (the scene in the object's box padded by 0.03 m)
    ``meta['clustered'] = False``.
 
 Grasps are gripper_link poses: x the approach, y the closing direction, z the hand axis, the origin
-between the finger pads (half a finger length behind the fingertips). Deterministic for a given input
-and ``seed``.
+at the centre of the finger pads (``GripperGeometry.tip_offset_m``, 0.031 m, behind the fingertips,
+as in the Fetch URDF). Deterministic for a given input and ``seed``.
 """
 
 from __future__ import annotations
@@ -127,8 +128,10 @@ class AntipodalSampler:
         min_contact_normals: int = 6,
         min_region_points: int = 10,
         min_object_fraction: float = 0.8,
+        grasp_depth_m: float = 0.048,
         palm_depth_m: float = 0.04,
         finger_clearance_m: float = 0.003,
+        palm_clearance_m: float = 0.005,
         table_clearance_m: float = 0.002,
         max_approach_up: float = 0.3,
         min_full_hands: int = 20,
@@ -150,8 +153,10 @@ class AntipodalSampler:
         self.min_contact_normals = min_contact_normals
         self.min_region_points = min_region_points
         self.min_object_fraction = min_object_fraction
+        self.grasp_depth_m = grasp_depth_m
         self.palm_depth_m = palm_depth_m
         self.finger_clearance_m = finger_clearance_m
+        self.palm_clearance_m = palm_clearance_m
         self.table_clearance_m = table_clearance_m
         self.max_approach_up = max_approach_up
         self.min_full_hands = min_full_hands
@@ -192,7 +197,7 @@ class AntipodalSampler:
         half_w = gripper.hand_outer_diameter_m / 2 - gripper.finger_width_m
         reach = np.hypot(
             np.abs(self._offsets(gripper)).max() + half_w + gripper.finger_width_m,
-            2 * gripper.hand_depth_m + self.palm_depth_m,
+            self.grasp_depth_m + gripper.hand_depth_m + self.palm_depth_m,
         ) + 0.005
         local = obj_tree.query_ball_point(samples, self.normal_radius_m)
         near_fine = obj_tree.query_ball_point(samples, reach)
@@ -290,7 +295,7 @@ class AntipodalSampler:
         hands of the sample at once in padded (points, hands, placements) arrays; the closing region's
         point count, width and antipodal normals come from the fine points of the chosen placement.
         """
-        hd, fw, bite = g.hand_depth_m, g.finger_width_m, g.init_bite_m
+        hd, fl, fw, bite = self.grasp_depth_m, g.hand_depth_m, g.finger_width_m, g.init_bite_m
         half_w = (g.hand_outer_diameter_m - 2 * fw) / 2
         half_h = g.hand_height_m / 2
         offsets = self._offsets(g)
@@ -319,13 +324,13 @@ class AntipodalSampler:
         in_finger = present & (ay >= half_w) & (ay < half_w + fw)
         xmin = np.where(in_closing, x, np.inf).min(axis=0)  # first surface between the fingers (H, K)
         tip0 = xmin + bite
-        collide = (in_finger & (x > tip0 - hd - self.palm_depth_m) & (x <= tip0)).any(axis=0)
+        collide = (in_finger & (x > tip0 - fl - self.palm_depth_m) & (x <= tip0)).any(axis=0)
         obj = np.take_along_axis(np.broadcast_to(q_obj[:, None], x_all.shape), order, axis=0)[:, :, None]
         ahead = np.where(in_finger & (x > tip0), x, np.inf)
         ahead_obj = np.where(obj, ahead, np.inf).min(axis=0)
-        tip = np.minimum(ahead.min(axis=0) - self.finger_clearance_m, xmin + hd)
+        tip = np.minimum(ahead.min(axis=0) - self.finger_clearance_m, xmin + min(hd, fl - self.palm_clearance_m))
         feasible = (
-            (xmin >= -hd)  # the sample lies within one finger length of the first surface
+            (xmin >= -hd)  # the sample lies within the grasp depth of the first surface
             & ~collide
             & (tip >= tip0)
             # a finger must not end on the object itself: the object lies between the fingers
@@ -363,7 +368,7 @@ class AntipodalSampler:
             y_in = fy[in_region[:, j], j]
             hands.append(
                 {
-                    "position": p + (tips[j] - hd / 2) * a[j] + offsets[k] * c[j],
+                    "position": p + (tips[j] - g.tip_offset_m) * a[j] + offsets[k] * c[j],
                     "rotation": np.column_stack([a[j], c[j], z[j]]),
                     "width": float(y_in.max() - y_in.min()),
                     "full": bool(full),
@@ -399,20 +404,22 @@ class AntipodalSampler:
         return np.linspace(-half_w, half_w, self.num_placements + 2)[1:-1]
 
     def _above_table(self, p, approach, closing, axis, tip, offset, plane, g: GripperGeometry) -> bool:
-        """Whether both fingers and the palm block stay ``table_clearance_m`` above the table plane."""
+        """Whether both fingers and the first ``palm_depth_m`` of the palm body stay
+        ``table_clearance_m`` above the table plane (boxes of the gripper's true extent)."""
         half_w = (g.hand_outer_diameter_m - 2 * g.finger_width_m) / 2
         coef = np.array([approach @ plane[:3], closing @ plane[:3], axis @ plane[:3]])
         base = p @ plane[:3] + plane[3]
-        hz = g.hand_height_m / 2
+        fingers = (tip - g.hand_depth_m, tip)
         boxes = [
-            ((tip - g.hand_depth_m, tip), (offset - half_w - g.finger_width_m, offset - half_w)),
-            ((tip - g.hand_depth_m, tip), (offset + half_w, offset + half_w + g.finger_width_m)),
+            (fingers, (offset - half_w - g.finger_width_m, offset - half_w), g.finger_height_m / 2),
+            (fingers, (offset + half_w, offset + half_w + g.finger_width_m), g.finger_height_m / 2),
             (
                 (tip - g.hand_depth_m - self.palm_depth_m, tip - g.hand_depth_m),
-                (offset - g.hand_outer_diameter_m / 2, offset + g.hand_outer_diameter_m / 2),
+                (offset - g.palm_width_m / 2, offset + g.palm_width_m / 2),
+                g.palm_height_m / 2,
             ),
         ]
-        for (x0, x1), (y0, y1) in boxes:
+        for (x0, x1), (y0, y1), hz in boxes:
             lowest = base + min(x0 * coef[0], x1 * coef[0]) + min(y0 * coef[1], y1 * coef[1]) - hz * abs(coef[2])
             if lowest < self.table_clearance_m:
                 return False

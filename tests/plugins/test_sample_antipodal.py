@@ -109,13 +109,30 @@ def test_a_rendered_single_view_scene(rendered, segment_index):
     cloud, segmentation = rendered
     segment = segmentation.segments[segment_index]
     camera = cloud.camera.base_from_camera[:3, 3]
-    grasps = AntipodalSampler(num_samples=80).sample(cloud, segmentation, segment, FETCH_GRIPPER)
+    sampler = AntipodalSampler(num_samples=80)
+    grasps = sampler.sample(cloud, segmentation, segment, FETCH_GRIPPER)
     assert 10 <= len(grasps) <= 100, f"expected 10-100 candidates for segment {segment.id}, got {len(grasps)}"
     for g in grasps:
         ray = g.position_m - camera
         assert g.approach @ ray / np.linalg.norm(ray) > -0.05, "expected the hand to come from the camera's side"
-        inside = (g.position_m >= segment.min_m - 0.01) & (g.position_m <= segment.max_m + 0.01)
-        assert inside.all(), f"expected grasp points on segment {segment.id}, got {g.position_m.round(3)}"
+        # the middle of the part of the fingers that closes on the object (the pad centre, the grasp's
+        # origin, lies above a low object: the fingertips stop short of the table)
+        held = g.position_m + (FETCH_GRIPPER.tip_offset_m - sampler.grasp_depth_m / 2) * g.approach
+        inside = (held >= segment.min_m - 0.01) & (held <= segment.max_m + 0.01)
+        assert inside.all(), f"expected grasped points on segment {segment.id}, got {held.round(3)}"
+
+
+def test_fingertips_stay_above_the_table_on_a_low_object():
+    # a 3 cm high bar lying on the table: the Fetch's fingers reach 0.031 m past the grasp origin, so a
+    # top-down grasp's origin must be at least that far above the table (the old hand model put the
+    # fingertips only 0.012 m ahead, and its grasps on low objects drove the fingers into the table)
+    cloud, segmentation, segment, (lo, hi) = box_scene((0.2, 0.03, 0.03))
+    grasps = AntipodalSampler(num_samples=60).sample(cloud, segmentation, segment, FETCH_GRIPPER)
+    assert grasps, "expected grasps on a 3 cm bar"
+    for g in grasps:
+        tip = g.position_m + FETCH_GRIPPER.tip_offset_m * g.approach
+        assert tip[2] >= TABLE_Z, f"expected the fingertips above the table, got {tip.round(3)}"
+        assert tip[2] <= hi[2] - 0.01, f"expected the fingers to reach 1 cm down the bar, got tips at {tip.round(3)}"
 
 
 def test_fallback_returns_thinned_unclustered_hands():
