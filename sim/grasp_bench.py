@@ -70,12 +70,12 @@ class BenchConfig:
     seed: int = 0
     selections: int = 4
     """Demonstrator selections per trained object for pairwise."""
-    demo_tries: int = 8
-    """Most candidates the demonstrator tries for one selection."""
-    demo_enough: int = 4
-    """The demonstrator stops once this many candidates succeeded under every check, and picks among them."""
-    demo_checks: int = 2
-    """Calibration errors each candidate the demonstrator tries is executed under."""
+    demo_tries: int = 16
+    """Reachable candidates the demonstrator executes once for one selection."""
+    demo_finalists: int = 4
+    """The steadiest successes of those, executed again under the other calibration errors."""
+    demo_checks: int = 3
+    """Calibration errors a finalist is executed under, in all (the first is the trial's)."""
     learners: tuple[str, ...] = ("pairwise",)
     """Rankers trained from the demonstrator's selections (they need ``for_workspace`` and ``train``);
     the others are used as installed (``agile`` with its own model)."""
@@ -87,13 +87,13 @@ class BenchConfig:
         rig.pop("plugin_modules")
         rig.pop("load_entry_points")
         return {"seed": self.seed, "selections": self.selections, "demo_tries": self.demo_tries,
-                "demo_enough": self.demo_enough, "demo_checks": self.demo_checks, "rig": json.loads(json.dumps(rig))}
+                "demo_finalists": self.demo_finalists, "demo_checks": self.demo_checks, "rig": json.loads(json.dumps(rig))}
 
 
 def quick(config: BenchConfig) -> BenchConfig:
     """The ``--quick`` smoke run: the three-object set, two poses, two selections per trained object."""
     return replace(config, objects="quick" if config.objects == "paper" else config.objects,
-                   poses=min(config.poses, 2), selections=min(config.selections, 2), demo_tries=3, demo_enough=1)
+                   poses=min(config.poses, 2), selections=min(config.selections, 2), demo_tries=3, demo_finalists=1)
 
 
 @dataclass
@@ -184,7 +184,7 @@ def _selection(task: dict) -> dict:
     if look is None or len(look.candidates) < 2:
         return {"task": task, "selected": None, "tried": 0, "succeeded": 0, "candidates": 0 if look is None
                 else len(look.candidates)}
-    chosen, tried, good = rig.demonstrate(look, seed, task["max_tries"], task["enough"], task["checks"])
+    chosen, tried, good = rig.demonstrate(look, seed, task["max_tries"], task["finalists"], task["checks"])
     return {"task": task, "selected": chosen, "tried": tried, "succeeded": good, "candidates": len(look.candidates),
             "features": look.context.object_features.tolist(), "metrics": look.context.metrics.tolist()}
 
@@ -358,7 +358,7 @@ def train(config: BenchConfig, members: list[Member], trainable: list[str], work
     poses = training_poses(config.selections)
     trained = [m for m in members if m.role == "trained"]
     tasks = [{"object": m.name, "pose": pose, "seed": stable_seed(config.seed, "train", m.name, pose.index),
-              "max_tries": config.demo_tries, "enough": config.demo_enough, "checks": config.demo_checks}
+              "max_tries": config.demo_tries, "finalists": config.demo_finalists, "checks": config.demo_checks}
              for m in trained for pose in poses if (m.name, f"selection-{pose.index}") not in have]
     total = len(trained) * len(poses)
     added = 0

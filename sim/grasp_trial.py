@@ -25,10 +25,10 @@ results (checked), and IK's random restarts are reseeded from the trial's seed a
 index before every plan, so a result does not depend on which worker ran the trial or what ran before.
 
 The scripted demonstrator (:meth:`TrialRig.demonstrate`) stands in for the paper's user: among the
-candidates of one look it tries grasps in a seeded random order, each under two calibration errors,
-until it has found a few that lift the object every time (or run out of tries), and picks the most
-reliable, then the one that held the object most steadily (least rotation of the object in the hand);
-that choice, with every candidate's metrics, is one selection.
+candidates of one look it tries up to 16 grasps in a seeded random order, once each, then re-tries the
+four steadiest of those that lifted the object (least rotation of the object in the hand) under two
+more calibration errors, and picks the most reliable, then the steadiest; that choice, with every
+candidate's metrics, is one selection.
 """
 
 from __future__ import annotations
@@ -267,34 +267,39 @@ class TrialRig:
         return Executed(GraspOutcome(False, "unreachable", message), -1, -1, skipped)
 
     # ----- the scripted demonstrator -----
-    def demonstrate(self, look: Look, seed: int, max_tries: int, enough: int,
-                    checks: int = 2) -> tuple[int | None, int, int]:
-        """(chosen candidate or None, candidates tried, candidates that succeeded every time).
+    def demonstrate(self, look: Look, seed: int, max_tries: int, finalists: int,
+                    checks: int = 3) -> tuple[int | None, int, int]:
+        """(chosen candidate or None, candidates tried, finalists that succeeded every time).
 
-        Candidates are tried in a seeded random order, each under ``checks`` calibration errors (the
-        trial's and fresh draws), as a user who knows the robot judges whether a grasp works reliably;
-        it stops after ``max_tries`` reachable candidates or once ``enough`` succeeded every time, and
-        picks the candidate with the most successes, then the least rotation of the object in the hand."""
+        A careful user who knows the robot, in two rounds: first up to ``max_tries`` reachable
+        candidates, in a seeded random order, are each executed once (under the trial's calibration
+        error); then the ``finalists`` best of them (lifted the object, least rotation of the object in
+        the hand) are executed again under ``checks - 1`` fresh calibration errors, and the one with the
+        most successes over all ``checks``, then the least mean rotation, is chosen: the most reliable
+        and steadiest grasp of those looked at."""
         errors = [look.error] + [self._calibration_error(stable_seed(seed, "check", c)) for c in range(1, checks)]
         order = np.random.default_rng(seed).permutation(len(look.candidates))
-        tried, scored = 0, []
+        first: list[tuple[float, int]] = []  # (rotation, index) of the candidates that lifted the object
+        tried = 0
         for index in (int(i) for i in order):
-            if tried >= max_tries or sum(n == checks for n, _, _ in scored) >= enough:
+            if tried >= max_tries:
                 break
-            successes, rotations = 0, []
-            for c, error in enumerate(errors):
-                outcome, rotation = self.execute(look, index, stable_seed(seed, c), error)
-                if outcome.stage == "ik":
-                    break
-                successes += int(outcome.success)
-                rotations.append(rotation if outcome.success else 180.0)
-            if not rotations:
+            outcome, rotation = self.execute(look, index, stable_seed(seed, 0), errors[0])
+            if outcome.stage == "ik":
                 continue
             tried += 1
-            if successes:
-                scored.append((successes, float(np.mean(rotations)), index))
-        if not scored:
+            if outcome.success:
+                first.append((rotation, index))
+        if not first:
             return None, tried, 0
+        scored = []
+        for rotation, index in sorted(first)[:finalists]:
+            successes, rotations = 1, [rotation]
+            for c, error in enumerate(errors[1:], start=1):
+                outcome, turned = self.execute(look, index, stable_seed(seed, c), error)
+                successes += int(outcome.success)
+                rotations.append(turned if outcome.success else 180.0)
+            scored.append((successes, float(np.mean(rotations)), index))
         best = max(scored, key=lambda t: (t[0], -t[1]))
         return best[2], tried, sum(n == checks for n, _, _ in scored)
 

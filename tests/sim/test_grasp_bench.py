@@ -24,7 +24,7 @@ def _config(tmp_path: Path, **changes) -> BenchConfig:
     objects = tmp_path / "one.yaml"
     objects.write_text("version: 1\nname: one\nobjects: [soda-can]\n")
     settings = dict(objects=str(objects), poses=2, rankers=("random", "agile", "pointwise", "pairwise"),
-                    out=tmp_path / "out", jobs=1, selections=1, demo_tries=2, demo_enough=1, rig=RIG)
+                    out=tmp_path / "out", jobs=1, selections=1, demo_tries=2, demo_finalists=1, rig=RIG)
     settings.update(changes)
     return BenchConfig(**settings)
 
