@@ -38,6 +38,8 @@ GraspChooser = Callable[[GraspSet], int | None]
 
 PLACE_CLEARANCE_M = 0.01
 """Height above the target at which the object is released."""
+MAX_REGRASPS = 2
+"""How many times a place with no route for the held grasp puts the object back and grasps it anew."""
 
 
 class StepExecutor:
@@ -68,6 +70,9 @@ class StepExecutor:
         self.state = RunState()
         self.place_steps: dict[str, PlaceStep] = {}
         """select-grasp id -> the place step that follows it, so grasps are chosen that can also be placed."""
+        self._regraspable: dict[str, tuple[SelectGraspStep, GenerateGraspsStep | None]] = {}
+        """select-grasp id -> (the step, its generate-grasps step) for grasps the ranker chose, which a
+        place may put back and choose again (see :meth:`place`)."""
 
     # -- dispatch ---------------------------------------------------------------------------------
     def execute(self, step) -> tuple[str, dict[str, Any]]:
@@ -194,13 +199,16 @@ class StepExecutor:
             raise StepFailed(step.id, step.action, f"step {step.grasps!r} has not produced grasps in this run")
         if self.state.held is not None:
             raise StepFailed(step.id, step.action, "the hand already holds an object; place it first")
+        self._regraspable.pop(step.id, None)
         if step.strategy == "demonstrated":
             return self._select_demonstrated(step, grasp_set)
         if choice is None and self.chooser is not None:
             choice = self.chooser(grasp_set)
         if choice is not None:
             return self._select_chosen(step, grasp_set, choice)
-        return self._select_ranked(step, grasp_set, grasp_step)
+        result = self._select_ranked(step, grasp_set, grasp_step)
+        self._regraspable[step.id] = (step, grasp_step)
+        return result
 
     def _feasible(self, step: SelectGraspStep, grasp_set: GraspSet, grasp: Grasp) -> str:
         """'' when the grasp and the following place can be reached, else why not."""
@@ -208,6 +216,8 @@ class StepExecutor:
             return "pre-grasp unreachable"
         if not self.robot.is_reachable(grasp.position_m, grasp.rotation):
             return "grasp unreachable"
+        if self._known_unplaceable(step.id, grasp, grasp_set):
+            return "it could not be carried to its place earlier in this run"
         place = self.place_steps.get(step.id)
         if place is not None:
             held = self._held_for(grasp, grasp_set, step.id)
@@ -218,6 +228,19 @@ class StepExecutor:
             if not self.robot.is_reachable(target.hand_position_m, target.hand_rotation):
                 return "its place pose is unreachable"
         return ""
+
+    def _known_unplaceable(self, step_id: str, grasp: Grasp, grasp_set: GraspSet) -> bool:
+        """Whether ``grasp`` is, relative to the object's centre, one that lifted the object but had no
+        route to the place (2 cm, about 15 degrees; the gripper turned half a turn about its approach
+        is the same grasp)."""
+        offset = grasp.position_m - grasp_set.segment.center_m
+        for known_offset, known_rotation in self.state.unplaceable.get(step_id, []):
+            if np.linalg.norm(offset - known_offset) >= 0.02:
+                continue
+            for rotation in (grasp.rotation, grasp.rotation @ _HALF_TURN):
+                if np.trace(known_rotation.T @ rotation) > 1.0 + 2.0 * np.cos(np.radians(15.0)):
+                    return True
+        return False
 
     def _held_for(self, grasp: Grasp, grasp_set: GraspSet, step_id: str) -> Held:
         seg = grasp_set.segment
@@ -362,19 +385,55 @@ class StepExecutor:
         return PlaceTarget(target, hand_position, turn @ held.grasp.rotation)
 
     def place(self, step: PlaceStep):
-        held = self.state.held
-        if held is None:
-            raise StepFailed(step.id, step.action, "the hand holds nothing: a successful 'select-grasp' must come first")
-        target = self.place_target(step, held)
-        if not self.robot.is_reachable(target.hand_position_m, target.hand_rotation):
-            raise UnreachableError("place pose", list(target.hand_position_m), "the arm cannot reach it")
-        outcome = self.robot.place(target)
+        """Put the held object down. When the robot finds no route for the grasp it holds (stage 'ik':
+        nothing moved) and the ranker chose that grasp, the object is put back where it was taken from
+        and the select-grasp step chooses again, skipping that grasp (at most MAX_REGRASPS times)."""
+        regrasps = 0
+        while True:
+            held = self.state.held
+            if held is None:
+                raise StepFailed(step.id, step.action,
+                                 "the hand holds nothing: a successful 'select-grasp' must come first")
+            target = self.place_target(step, held)
+            if not self.robot.is_reachable(target.hand_position_m, target.hand_rotation):
+                raise UnreachableError("place pose", list(target.hand_position_m), "the arm cannot reach it")
+            outcome = self.robot.place(target)
+            if outcome.success or outcome.stage != "ik" or held.grasp_step not in self._regraspable \
+                    or regrasps >= MAX_REGRASPS:
+                break
+            self._check_stop()
+            self._regrasp(step, held, outcome)
+            regrasps += 1
         self.state.held = None
         if not outcome.success:
             raise StepFailed(step.id, step.action, f"place failed at {outcome.stage}: {outcome.message}")
         pos = ", ".join(f"{v:.2f}" for v in target.object_position_m)
-        return (f"placed at ({pos}) m, {outcome.error_m * 100:.1f} cm from the target",
-                {"target_m": [float(v) for v in target.object_position_m], "error_m": outcome.error_m})
+        again = f" after {regrasps} new grasp{'s' if regrasps > 1 else ''}" if regrasps else ""
+        return (f"placed at ({pos}) m, {outcome.error_m * 100:.1f} cm from the target{again}",
+                {"target_m": [float(v) for v in target.object_position_m], "error_m": outcome.error_m,
+                 "regrasps": regrasps})
+
+    def _regrasp(self, step: PlaceStep, held: Held, outcome) -> None:
+        """Put the held object back where it was taken from, remember its grasp as unplaceable, and
+        let its select-grasp step choose again (perceiving again first when it can)."""
+        select_step, grasp_step = self._regraspable[held.grasp_step]
+        grasp_set = self.state.grasp_sets[select_step.grasps]
+        self.notify(step.id, f"no way to carry the object to its place with this grasp ({outcome.message}); "
+                             "putting it back to grasp it another way")
+        back = PlaceTarget(held.object_bottom_m, held.grasp.position_m + np.array([0.0, 0.0, PLACE_CLEARANCE_M]),
+                           held.grasp.rotation)
+        put_back = self.robot.place(back)
+        self.state.held = None
+        self.state.unplaceable.setdefault(held.grasp_step, []).append(
+            (held.grasp.position_m - grasp_set.segment.center_m, held.grasp.rotation))
+        if not put_back.success:
+            self.robot.make_safe()
+            raise StepFailed(step.id, step.action, f"place failed at {outcome.stage}: {outcome.message}; putting "
+                                                   f"the object back failed too, at {put_back.stage}: {put_back.message}")
+        self.robot.make_safe()
+        if grasp_step is not None:
+            self.refresh(grasp_step)
+        self.select_grasp(select_step, grasp_step)
 
     def move_arm(self, step: MoveArmStep):
         rotation = matrix_from_rpy(*step.rpy_rad)
@@ -393,6 +452,10 @@ class StepExecutor:
         if step.command == "open":
             self.state.held = None
         return f"gripper {step.command}", {"command": step.command}
+
+
+_HALF_TURN = np.diag([1.0, -1.0, -1.0])
+"""Half a turn about the approach axis: the same grasp for a parallel gripper."""
 
 
 def _same_grasp(a: Grasp, b: Grasp) -> bool:

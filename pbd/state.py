@@ -52,6 +52,9 @@ class RunState:
     chosen: dict[str, RankedGrasp] = field(default_factory=dict)
     """Per select-grasp step: the candidate that was executed successfully."""
     held: Held | None = None
+    unplaceable: dict[str, list[tuple[np.ndarray, np.ndarray]]] = field(default_factory=dict)
+    """Per select-grasp step: grasps (offset from the object's centre, rotation) that lifted the object
+    but could not carry it to the following place, so they are not chosen again in this run."""
 
     @property
     def up(self) -> np.ndarray:

@@ -40,9 +40,12 @@ def table_and_box_cloud(box_center=BOX_CENTER, width=128, height=96) -> PointClo
 class RobotDouble:
     """A scripted robot: looks return a fixed cloud; grasp outcomes come from a list."""
 
-    def __init__(self, grasp_results=(True,), place_ok=True, reachable=True, cloud=None):
+    def __init__(self, grasp_results=(True,), place_ok=True, reachable=True, cloud=None, place_results=None):
         self.grasp_results = list(grasp_results)
         self.place_ok = place_ok
+        self.place_results = None if place_results is None else list(place_results)
+        """Outcomes of successive places (True, False or 'ik': no route, nothing moved); else place_ok."""
+        self.place_targets = []
         self.reachable = reachable
         self.cloud = cloud or table_and_box_cloud()
         self.calls: list[str] = []
@@ -70,7 +73,11 @@ class RobotDouble:
 
     def place(self, target):
         self.calls.append("place")
-        return PlaceOutcome(self.place_ok, "done" if self.place_ok else "settle", "", 0.01)
+        self.place_targets.append(target)
+        result = self.place_ok if self.place_results is None else self.place_results.pop(0)
+        if result == "ik":
+            return PlaceOutcome(False, "ik", "no way to the release pose from above")
+        return PlaceOutcome(bool(result), "done" if result else "settle", "", 0.01)
 
     def make_safe(self):
         self.calls.append("make_safe")

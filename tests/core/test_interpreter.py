@@ -77,6 +77,45 @@ def test_a_grasp_with_no_motion_plan_costs_no_attempt():
     assert pick.details["grasp"]["rank"] == 1 and len(pick.details["attempts"]) == 1
 
 
+def test_a_grasp_that_cannot_be_carried_is_put_back_and_another_chosen():
+    robot = RobotDouble(grasp_results=[True, True], place_results=["ik", True, True])
+    finished, events, interp = run(pick_and_place(), robot)
+    assert finished.success, finished.reason
+    assert robot.calls == ["look", "execute_grasp", "place", "place", "make_safe", "look", "execute_grasp", "place"], (
+        f"expected place (no route), put back, make safe, look again, grasp anew, place; got {robot.calls}")
+    put_back = robot.place_targets[1]
+    assert np.allclose(put_back.object_position_m[:2], BOX_CENTER[:2], atol=0.005), (
+        f"expected the object put back where it was taken, got {put_back.object_position_m}")
+    put = next(e for e in events if isinstance(e, StepFinished) and e.step_id == "put")
+    assert put.details["regrasps"] == 1 and "after 1 new grasp" in put.summary, put.summary
+    # the ranker double orders 2, 0, 1: the first grasp (candidate 2) is skipped the second time
+    assert interp.executor.state.chosen["pick"].rank == 1, "expected the second-ranked grasp after the put-back"
+    notices = [e.message for e in events if isinstance(e, Notice)]
+    assert any("putting it back" in n for n in notices), f"expected a notice about the put-back, got {notices}"
+
+
+def test_putting_back_that_fails_ends_the_run():
+    robot = RobotDouble(grasp_results=[True, True], place_results=["ik", False])
+    finished, _, _ = run(pick_and_place(), robot)
+    assert not finished.success
+    assert "putting the object back failed too" in finished.reason, finished.reason
+    assert robot.calls[-1] == "make_safe", robot.calls
+
+
+def test_regrasps_are_limited():
+    robot = RobotDouble(grasp_results=[True] * 5, place_results=["ik", True, "ik", True, "ik", True])
+    finished, _, _ = run(pick_and_place(), robot)
+    assert not finished.success and "no way to the release pose" in finished.reason, finished.reason
+    assert robot.calls.count("execute_grasp") == 3, f"expected the first grasp and two new ones, got {robot.calls}"
+
+
+def test_a_chosen_grasp_is_not_replaced_when_it_cannot_be_carried():
+    robot = RobotDouble(grasp_results=[True, True], place_results=["ik", True])
+    finished, _, _ = run(pick_and_place(), robot, chooser=lambda grasp_set: 1)
+    assert not finished.success and "no way to the release pose" in finished.reason, finished.reason
+    assert robot.calls.count("execute_grasp") == 1, robot.calls
+
+
 def test_all_attempts_fail_and_robot_is_made_safe():
     program = pick_and_place()
     program.steps[3].max_attempts = 2
