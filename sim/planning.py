@@ -30,6 +30,8 @@ TRAVEL_MARGIN_M = 0.03
 """How close the arm may pass to the table and objects during travel moves."""
 HOVER_CLEARANCE_M = 0.05
 """A hover pose puts the fingertips this far above what lies below them."""
+PLUMB_M = 0.01
+"""A carry whose goal lies within this of straight below or above the hand is one vertical line."""
 FINGERTIP_M = 0.035
 """How far the fingertips reach beyond gripper_link's origin along the approach."""
 _TABLE_THICKNESS_M = 0.05
@@ -204,6 +206,14 @@ class Planner:
             direct = self.line(start_q, goal, margin_m=TRAVEL_MARGIN_M)
             if direct is not None:
                 return [direct]
+        if np.linalg.norm(goal.position_m[:2] - start.position_m[:2]) < PLUMB_M:
+            # Straight down (or up) where the hand already is, as when putting an object back where it
+            # was lifted from: the way it came. Only touching counts, and not what the held object's
+            # box already touches (a neighbour it was lifted from beside).
+            beside = tuple(self.bodies[i] for _, i in self.kinematics.collisions(start_q, 0.0, self.obstacle_indices()))
+            plumb = self.line(start_q, goal, margin_m=0.0, ignore=beside)
+            if plumb is not None:
+                return [plumb]
         top = max((box[1][2] for box in self.boxes), default=0.0)
         height = max(top + HOVER_CLEARANCE_M + below_m, start.position_m[2], goal.position_m[2])
         corners = (
