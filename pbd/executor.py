@@ -398,8 +398,8 @@ class StepExecutor:
             if not self.robot.is_reachable(target.hand_position_m, target.hand_rotation):
                 raise UnreachableError("place pose", list(target.hand_position_m), "the arm cannot reach it")
             outcome = self.robot.place(target)
-            if outcome.success or outcome.stage != "ik" or held.grasp_step not in self._regraspable \
-                    or regrasps >= MAX_REGRASPS:
+            no_route = not outcome.success and outcome.stage == "ik"
+            if not (no_route and held.grasp_step in self._regraspable and regrasps < MAX_REGRASPS):
                 break
             self._check_stop()
             self._regrasp(step, held, outcome)
@@ -426,11 +426,10 @@ class StepExecutor:
         self.state.held = None
         self.state.unplaceable.setdefault(held.grasp_step, []).append(
             (held.grasp.position_m - grasp_set.segment.center_m, held.grasp.rotation))
+        self.robot.make_safe()
         if not put_back.success:
-            self.robot.make_safe()
             raise StepFailed(step.id, step.action, f"place failed at {outcome.stage}: {outcome.message}; putting "
                                                    f"the object back failed too, at {put_back.stage}: {put_back.message}")
-        self.robot.make_safe()
         if grasp_step is not None:
             self.refresh(grasp_step)
         self.select_grasp(select_step, grasp_step)
