@@ -1,4 +1,4 @@
-"""The core's own commands: ``run``, ``validate``, ``plugins`` and ``bench run``."""
+"""The core's own commands: ``run``, ``validate`` and ``plugins`` (benchmarks come from :mod:`bench.plugin`)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,6 @@ def add_core_commands(commands: argparse._SubParsersAction, bench: argparse._Sub
     from pbd import cli_run
 
     cli_run.add_parser(commands)
-    cli_run.add_bench_parser(bench)
 
     p = commands.add_parser("validate", help="check programs without touching a robot")
     p.add_argument("files", nargs="+", type=Path, metavar="FILE")
@@ -25,11 +24,6 @@ def add_core_commands(commands: argparse._SubParsersAction, bench: argparse._Sub
 
     p = commands.add_parser("plugins", help="list installed plugins by kind")
     p.set_defaults(func=list_plugins)
-
-    from pbd import bench_rank, bench_segment
-
-    bench_segment.add_parser(bench)
-    bench_rank.add_parser(bench)
 
 
 def known_plugins() -> dict[str, list[str]]:

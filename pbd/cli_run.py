@@ -1,14 +1,10 @@
-"""``pbd run``: run a saved program on a robot backend, printing each step; ``pbd bench run``: the same
-over many seeds, with success rate and timings."""
+"""``pbd run``: run a saved program on a robot backend, printing each step (``pbd bench run`` repeats
+:func:`run_once` over many seeds, in :mod:`bench.run.bench`)."""
 
 from __future__ import annotations
 
 import argparse
-import csv
 import datetime as _dt
-import io
-import os
-import statistics
 import time
 from pathlib import Path
 
@@ -19,7 +15,7 @@ from pbd.events import Notice, RunFinished, RunStarted, StepFailed, StepFinished
 console = Console(highlight=False, soft_wrap=True)
 
 
-def _add_run_options(p: argparse.ArgumentParser) -> None:
+def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--segmenter", metavar="NAME", help="segmenter plugin (overrides the program's)")
     p.add_argument("--sampler", metavar="NAME", help="grasp-sampler plugin (overrides the program's)")
     p.add_argument("--ranker", metavar="NAME", help="grasp-ranker plugin (overrides the program's)")
@@ -35,18 +31,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="perturb the scene reproducibly (default: as written)")
     p.add_argument("--gui", action="store_true", help="open the pybullet window (needs a display)")
     p.add_argument("--out", type=Path, default=Path("runs"), help="where run records go (default: runs/)")
-    _add_run_options(p)
+    add_run_options(p)
     p.set_defaults(func=run_command)
-
-
-def add_bench_parser(bench: argparse._SubParsersAction) -> None:
-    p = bench.add_parser("run", help="run a program on many seeds: success rate and step timings")
-    p.add_argument("program", type=Path, nargs="?", default=Path("programs/pick-and-place.yaml"))
-    p.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
-    p.add_argument("--quick", action="store_true", help="two seeds, for CI smoke")
-    p.add_argument("--out", type=Path, default=Path("runs/bench-run"), help="where the tables go")
-    _add_run_options(p)
-    p.set_defaults(func=bench_command)
 
 
 class ConsolePrinter:
@@ -155,72 +141,3 @@ def run_command(args) -> int:
     console.print(f"[dim]record: {out_dir / 'record.json'}; snapshot: {out_dir / 'snapshot.png'}; "
                   f"wall time {record.extra.get('wall_s', 0):.1f} s[/]")
     return 0 if record.success else 1
-
-
-def bench_command(args) -> int:
-    from rich.progress import Progress
-
-    seeds = list(range(2 if args.quick else args.seeds))
-    rows = []
-    with Progress(console=console) as progress:
-        task = progress.add_task(f"running {args.program} on {len(seeds)} seeds", total=len(seeds))
-        for seed in seeds:
-            record, _ = run_once(args.program, args, seed, args.out / f"seed{seed}")
-            durations = {s["action"]: s.get("duration_s", 0.0) for s in record.steps}
-            cpu = {s["action"]: s.get("cpu_s", 0.0) for s in record.steps}
-            failed = next((s for s in record.steps if s.get("status") == "failed"), None)
-            rows.append({
-                "seed": seed, "success": record.success, "wall_s": record.extra.get("wall_s", 0.0),
-                "look_s": durations.get("look", 0.0), "segment_s": durations.get("segment", 0.0),
-                "grasps_s": durations.get("generate-grasps", 0.0),
-                "select_s": durations.get("select-grasp", 0.0), "place_s": durations.get("place", 0.0),
-                "look_cpu_s": cpu.get("look", 0.0), "segment_cpu_s": cpu.get("segment", 0.0),
-                "grasps_cpu_s": cpu.get("generate-grasps", 0.0),
-                "failure": "" if failed is None else f"{failed['id']}: {failed.get('error', '')}",
-            })
-            progress.advance(task)
-    write_bench_tables(rows, args)
-    return 0
-
-
-def write_bench_tables(rows: list[dict], args) -> None:
-    from pbd.atomic import atomic_write_text
-
-    args.out.mkdir(parents=True, exist_ok=True)
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(args.out / "results.csv", buffer.getvalue())
-    n_ok = sum(bool(r["success"]) for r in rows)
-
-    def stat(key):
-        values = [r[key] for r in rows]
-        return f"{statistics.median(values):.3f} / {max(values):.3f}"
-
-    def cpu(key):
-        return stat(key) if key in rows[0] else "-"
-
-    lines = [
-        f"# pbd bench run: {args.program}",
-        "",
-        f"plugins: segmenter={args.segmenter or 'program'}, sampler={args.sampler or 'program'}, "
-        f"ranker={args.ranker or 'program'}; seeds {rows[0]['seed']}..{rows[-1]['seed']}",
-        "",
-        f"**success: {n_ok} of {len(rows)}**",
-        "",
-        f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end",
-        "",
-        "| measure | wall median / max (s) | CPU median / max (s) |",
-        "|---|---|---|",
-    ]
-    for key, label in [("look_s", "look (render + cloud)"), ("segment_s", "segment"),
-                       ("grasps_s", "generate-grasps (sample + rank)"), ("select_s", "select-grasp (execute)"),
-                       ("place_s", "place"), ("wall_s", "whole run, wall time")]:
-        lines.append(f"| {label} | {stat(key)} | {cpu(key.replace('_s', '_cpu_s'))} |")
-    failures = [f"- seed {r['seed']}: {r['failure']}" for r in rows if not r["success"]]
-    if failures:
-        lines += ["", "Failures:"] + failures
-    text = "\n".join(lines) + "\n"
-    atomic_write_text(args.out / "results.md", text)
-    console.print(text)

@@ -1,6 +1,6 @@
 """Reading a grasp-label file (format ``pbd.grasp-labels`` version 1, written by ``pbd ranker label``).
 
-The file is a SQLite database; its writer, :mod:`sim.grasp_labels`, documents the tables. This module
+The file is a SQLite database; its writer, :mod:`bench.grasp.labels`, documents the tables. This module
 reads it with the standard library only (plugins do not import the simulator), and turns it into the
 classifier's training set: one row per *tried* candidate (executed in simulation), its features
 computed from the look's environment cloud exactly as the ranker computes them at run time, with

@@ -31,7 +31,7 @@ import numpy as np
 from pbd.errors import ModelError
 from plugins.rank_agile import svm as svm_module
 from plugins.rank_agile.labels import LabelledGrasps, read_labels
-from plugins.rank_agile.ranker import pointwise_costs
+from plugins.rank_agile.scoring import pointwise_costs
 
 DEFAULT_FOLDS = 5
 CALIBRATION_FOLDS = 3

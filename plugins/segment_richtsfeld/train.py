@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbd import mosd
+from pbd.data import mosd
 from pbd.cloud import PointCloud
 from pbd.errors import DatasetError
-from pbd.pcd import read_pcd
-from pbd.segmetrics import gt_objects
+from pbd.data.pcd import read_pcd
+from pbd.data.segmetrics import gt_objects
 from plugins.segment_richtsfeld.patches import PatchParams
 from plugins.segment_richtsfeld.segmenter import Analysis, analyse
 from plugins.segment_richtsfeld.svm_model import GridParams, PriorStats, RelationModel, fit_classifier, make_svm

@@ -8,7 +8,7 @@ Most are compound bodies of primitive parts with the parts' masses and inertia
 :mod:`sim.objects.household` holds the mugs, cans, bottles, jars, boxes and toys,
 :mod:`sim.objects.tools` the tools and awkward shapes.
 The kinds of :mod:`sim.catalog` (box, can, mug, ...) can be used in object sets too
-(:mod:`sim.objects.sets`), where the set says their role.
+(:mod:`bench.grasp.sets`), where the set says their role.
 """
 
 from __future__ import annotations

@@ -8,8 +8,8 @@ import pytest
 
 from pbd.cloud import CameraInfo, PointCloud
 from pbd.errors import DatasetError
-from pbd.mosd import category_of, default_dataset_dir, list_scenes, select_scenes
-from pbd.pcd import read_pcd, write_pcd
+from pbd.data.mosd import category_of, default_dataset_dir, list_scenes, select_scenes
+from pbd.data.pcd import read_pcd, write_pcd
 
 MOSD = default_dataset_dir()
 

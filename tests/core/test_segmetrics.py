@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pbd.segmetrics import SegScores, gt_objects, pool, score_scene, segment_ids
+from pbd.data.segmetrics import SegScores, gt_objects, pool, score_scene, segment_ids
 
 
 def test_gt_objects_share_the_decade_and_skip_table_and_background():

@@ -18,7 +18,8 @@ from plugins.rank_agile.features import DEFAULT_FEATURES, FeatureSpec, candidate
 from plugins.rank_agile.grasp_image import DEFAULT_IMAGE, ImageSpec, close_images, grasp_images
 from plugins.rank_agile.hog import DEFAULT_HOG, HogSpec, cell_histograms, hog_features
 from plugins.rank_agile.model_file import DEFAULT_MODEL_PATH, load_model, make_header, save_model
-from plugins.rank_agile.ranker import AgileRanker, classifier_ranking
+from plugins.rank_agile.ranker import AgileRanker
+from plugins.rank_agile.scoring import classifier_ranking
 
 # a grasp at the origin whose hand frame is the base frame turned 90 degrees about z:
 # approach (x_hand) = +y_base, closing (y_hand) = -x_base, hand axis (z_hand) = +z_base
@@ -335,7 +336,7 @@ def test_a_model_trained_in_the_workspace_takes_over_from_the_default(tmp_path):
 def write_synthetic_labels(path: Path, looks=8, per_look=12, seed=0):
     """A label file whose outcomes follow the grasp images: a grasp centred on the box succeeds, one
     beside it (the closing region on the box's edge or in the air) fails."""
-    from sim.grasp_labels import LabelFile, LabelPose
+    from bench.grasp.labels import LabelFile, LabelPose
 
     rng = np.random.default_rng(seed)
     store = LabelFile(path, {"synthetic": True})

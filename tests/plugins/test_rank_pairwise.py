@@ -7,7 +7,7 @@ import pytest
 
 import plugins.rank_pairwise as rank_pairwise
 import pbd.plugins
-from pbd import bench_rank
+from bench.rank import bench as bench_rank
 from pbd.errors import ModelError
 from pbd.plugin_types import RankingContext, SelectionRecord
 from pbd.plugins import PluginRegistry, make_manager

@@ -1,6 +1,6 @@
 """The ``richtsfeld`` segmenter: patches, relations, grouping, model files, training, the plugin hooks.
 
-Synthetic scenes are ray-cast 640x480 frames (:func:`pbd.bench_perception.synthetic_tabletop_cloud`:
+Synthetic scenes are ray-cast 640x480 frames (:func:`bench.synthetic.synthetic_tabletop_cloud`:
 a table seen by a head camera at 1.3 m, a floor and a wall beyond it), with 2 mm depth noise.
 """
 
@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 
 import plugins.segment_richtsfeld as richtsfeld
-from pbd.bench_perception import TABLE_TOP_M as Z
-from pbd.bench_perception import Box, Cylinder, synthetic_tabletop_cloud
+from bench.synthetic import TABLE_TOP_M as Z
+from bench.synthetic import Box, Cylinder, synthetic_tabletop_cloud
 from pbd.cloud import PointCloud
 from pbd.errors import DatasetError, ModelError
-from pbd.mosd import default_dataset_dir
+from pbd.data.mosd import default_dataset_dir
 from pbd.plugins import PluginRegistry, make_manager
-from pbd.segmetrics import score_scene, segment_ids
+from pbd.data.segmetrics import score_scene, segment_ids
 from plugins.segment_richtsfeld.grid import make_grid, organise
 from plugins.segment_richtsfeld.grouping import group
 from plugins.segment_richtsfeld.patches import PLANE, PatchParams, make_patches

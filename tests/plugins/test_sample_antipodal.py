@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import plugins.sample_antipodal as sample_antipodal
-from pbd.bench_perception import synthetic_tabletop_cloud
+from bench.synthetic import synthetic_tabletop_cloud
 from pbd.cloud import PointCloud
 from pbd.grasp import FETCH_GRIPPER
 from pbd.plugins import PluginRegistry, make_manager

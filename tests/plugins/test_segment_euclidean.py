@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import plugins.segment_euclidean as segment_euclidean
-from pbd.bench_perception import synthetic_tabletop_cloud
+from bench.synthetic import synthetic_tabletop_cloud
 from pbd.cloud import PointCloud
 from pbd.plugins import PluginRegistry, make_manager
 from plugins.segment_euclidean import EuclideanSegmenter

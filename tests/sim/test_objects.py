@@ -7,7 +7,7 @@ import pybullet as p
 import pytest
 
 from sim.objects import OBJECTS, get_object, object_names, parts
-from sim.objects.sets import ObjectSetError, load_object_set, parse_object_set
+from bench.grasp.sets import ObjectSetError, load_object_set, parse_object_set
 from sim.world import SimWorld
 
 

@@ -1,0 +1,408 @@
+"""``pbd bench grasp``: the paper's grasp experiment in simulation (the trial runner).
+
+For every object of an object set (:mod:`bench.grasp.sets`) and each of the preselected poses
+(:func:`bench.grasp.trial.trial_poses`), one look and one candidate set are shared by all rankers, and
+each ranker's top grasp is executed from the same start state (:mod:`bench.grasp.trial`). Before the
+trials, when ``pairwise`` is among the rankers, it is trained from ``selections`` selections per
+*trained* object by the scripted demonstrator, at training poses none of which is a test pose, in a
+workspace of its own (``OUT/workspace``: the user's preference store is not touched); novel objects
+are never shown to it.
+
+Output in ``OUT``: ``trials.csv`` (one row per object, pose and ranker, appended as trials finish),
+``training.csv`` (the demonstrator's selections), ``run.json`` (the settings), and the report of
+:mod:`bench.grasp.report`. A rerun with the same ``OUT`` skips every trial already in ``trials.csv``
+(and selections already in the store), so an interrupted run resumes; rows of a ranker whose model
+changed since are redone. Work runs in ``jobs`` worker processes (each with its own world), results
+come back to this process, which alone writes the files. Everything is seeded: the same settings
+give the same CSV whatever the number of jobs.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import multiprocessing
+import os
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
+
+from pbd.errors import PbdError
+from pbd.plugin_types import SelectionRecord
+from pbd.preferences import PreferenceStore
+from bench.grasp.trial import RigSettings, TrialRig, make_registry, stable_seed, trial_poses, training_poses
+from bench.grasp.sets import Member, load_object_set
+
+DEFAULT_RANKERS = ("random", "agile", "pointwise", "pairwise")
+TRIAL_FIELDS = (
+    "object", "role", "family", "pose", "x_m", "y_m", "yaw_deg", "ranker", "success", "stage", "message",
+    "candidates", "rank", "skipped_unreachable", "grasp_x_m", "grasp_y_m", "grasp_z_m", "grasp_qx", "grasp_qy",
+    "grasp_qz", "grasp_qw", "m1", "m2", "m3", "m4", "m5", "score", "lift_m", "object_rotation_deg",
+    "calibration_error_mm", "calibration_error_deg", "seed",
+    "model", "warning", "sim_wall_s",
+)
+TRAINING_FIELDS = ("object", "selection", "x_m", "y_m", "yaw_deg", "candidates", "selected", "tried", "succeeded",
+                   "seed")
+Progress = Callable[[str, int, int], None]
+"""``progress(phase, done, total)``."""
+
+
+class BenchError(PbdError):
+    """A grasp benchmark that cannot run as asked."""
+
+    def __init__(self, detail: str):
+        super().__init__(detail)
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """Everything that decides a run's results (``run.json`` keeps what must not change on resume)."""
+
+    objects: str = "paper"
+    """Bundled object-set name or a path to an object-set file."""
+    poses: int = 16
+    rankers: tuple[str, ...] = DEFAULT_RANKERS
+    out: Path = Path("runs/bench-grasp")
+    jobs: int = 1
+    seed: int = 0
+    selections: int = 4
+    """Demonstrator selections per trained object for pairwise."""
+    demo_tries: int = 16
+    """Reachable candidates the demonstrator executes once for one selection."""
+    demo_finalists: int = 4
+    """The steadiest successes of those, executed again under the other calibration errors."""
+    demo_checks: int = 3
+    """Calibration errors a finalist is executed under, in all (the first is the trial's)."""
+    learners: tuple[str, ...] = ("pairwise",)
+    """Rankers trained from the demonstrator's selections (they need ``for_workspace`` and ``train``);
+    the others are used as installed (``agile`` with its own model)."""
+    rig: RigSettings = field(default_factory=RigSettings)
+
+    def fingerprint(self) -> dict:
+        """The settings a resumed run must share with the rows already written."""
+        rig = asdict(self.rig)
+        rig.pop("plugin_modules")
+        rig.pop("load_entry_points")
+        return {"seed": self.seed, "selections": self.selections, "demo_tries": self.demo_tries,
+                "demo_finalists": self.demo_finalists, "demo_checks": self.demo_checks, "rig": json.loads(json.dumps(rig))}
+
+
+def quick(config: BenchConfig) -> BenchConfig:
+    """The ``--quick`` smoke run: the three-object set, two poses, two selections per trained object."""
+    return replace(config, objects="quick" if config.objects == "paper" else config.objects,
+                   poses=min(config.poses, 2), selections=min(config.selections, 2), demo_tries=3, demo_finalists=1)
+
+
+@dataclass
+class RunSummary:
+    """What a run did, for the report and the CLI."""
+
+    rankers: list[str]
+    skipped_rankers: dict[str, str]
+    """Ranker -> why it was left out."""
+    members: list[Member]
+    trials_run: int = 0
+    trials_skipped: int = 0
+    training: dict = field(default_factory=dict)
+    timings_s: dict[str, float] = field(default_factory=dict)
+    models: dict[str, str] = field(default_factory=dict)
+    """Ranker -> id (hash) of the model file it ranked with ('' for rankers without one)."""
+
+
+# ----- worker side ---------------------------------------------------------------------------------
+_WORKER: dict = {}
+
+
+def _worker_init(settings: RigSettings, rankers: tuple[str, ...], learners: tuple[str, ...], workspace: str) -> None:
+    rig = TrialRig(settings)
+    bound = {}
+    for name in rankers:
+        ranker = rig.registry.get("ranker", name)
+        bound[name] = ranker.for_workspace(workspace) if name in learners else ranker
+    _WORKER.update(rig=rig, rankers=bound)
+
+
+def _worker_close() -> None:
+    rig = _WORKER.pop("rig", None)
+    if rig is not None:
+        rig.close()
+
+
+def _trial(task: dict) -> dict:
+    """Run one (object, pose) trial for every ranker; rows in ranker order."""
+    import time
+
+    rig: TrialRig = _WORKER["rig"]
+    pose, name, seed = task["pose"], task["object"], task["seed"]
+    rig.place(name, pose)
+    look = rig.look(seed)
+    rows = []
+    for ranker_name, ranker in _WORKER["rankers"].items():
+        started = time.perf_counter()
+        row = {"ranker": ranker_name, "seed": seed, "model": task["models"].get(ranker_name, ""), "warning": ""}
+        if look is None or not look.candidates:
+            stage = "no-object" if look is None else "no-candidates"
+            row.update(success=0, stage=stage, message="the segmenter found no object" if look is None else
+                       "the sampler found no candidate", candidates=0, rank=-1, skipped_unreachable=0)
+        else:
+            ranking = ranker.rank(look.context)
+            row["warning"] = "; ".join(ranking.warnings)
+            done = rig.execute_ranking(look, ranking, seed)
+            row.update(_executed_fields(look, ranking, done))
+        row["sim_wall_s"] = round(time.perf_counter() - started, 3)
+        rows.append(row)
+    return {"task": task, "rows": rows}
+
+
+def _executed_fields(look, ranking, done) -> dict:
+    shift, turn = look.error
+    out = {"success": int(done.outcome.success), "stage": done.outcome.stage, "message": done.outcome.message,
+           "candidates": len(look.candidates), "rank": done.rank, "skipped_unreachable": done.skipped,
+           "lift_m": round(float(done.outcome.lift_m), 4),
+           "calibration_error_mm": round(1000 * float(np.linalg.norm(shift)), 2),
+           "calibration_error_deg": round(float(np.degrees(np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1)))), 2)}
+    if done.candidate >= 0:
+        grasp = look.candidates[done.candidate]
+        q = grasp.quaternion_xyzw()
+        out.update({f"grasp_{a}_m": round(float(v), 4) for a, v in zip("xyz", grasp.position_m)})
+        out.update({f"grasp_q{a}": round(float(v), 5) for a, v in zip("xyzw", q)})
+        out.update({f"m{i + 1}": round(float(v), 4) for i, v in enumerate(look.context.metrics[done.candidate])})
+        out["score"] = round(float(ranking.scores[done.candidate]), 5)
+        out["object_rotation_deg"] = round(done.rotation_deg, 2)
+    return out
+
+
+def _selection(task: dict) -> dict:
+    """One demonstrator selection on a trained object at a training pose."""
+    rig: TrialRig = _WORKER["rig"]
+    pose, seed = task["pose"], task["seed"]
+    rig.place(task["object"], pose)
+    look = rig.look(seed)
+    if look is None or len(look.candidates) < 2:
+        return {"task": task, "selected": None, "tried": 0, "succeeded": 0, "candidates": 0 if look is None
+                else len(look.candidates)}
+    chosen, tried, good = rig.demonstrate(look, seed, task["max_tries"], task["finalists"], task["checks"])
+    return {"task": task, "selected": chosen, "tried": tried, "succeeded": good, "candidates": len(look.candidates),
+            "features": look.context.object_features.tolist(), "metrics": look.context.metrics.tolist()}
+
+
+def _run_tasks(fn, tasks: list[dict], init_args: tuple, jobs: int) -> Iterable[dict]:
+    """Results of ``fn`` over ``tasks`` as they finish, in this process (jobs 1) or a process pool."""
+    if not tasks:
+        return
+    if jobs <= 1:
+        _worker_init(*init_args)
+        try:
+            for task in tasks:
+                yield fn(task)
+        finally:
+            _worker_close()
+        return
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(min(jobs, len(tasks)), initializer=_worker_init, initargs=init_args) as pool:
+        yield from pool.imap_unordered(fn, tasks, chunksize=1)
+
+
+# ----- files ---------------------------------------------------------------------------------------
+def read_rows(path: Path) -> list[dict]:
+    """Complete rows of a CSV written by this module (a torn last line is ignored)."""
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [r for r in rows if None not in r and all(v is not None for v in r.values())]
+
+
+class _Appender:
+    """Appends rows to a CSV, writing the header for a new file and cutting a torn last line first."""
+
+    def __init__(self, path: Path, fields: tuple[str, ...]):
+        self.path, self.fields = path, fields
+        if path.exists() and path.stat().st_size:
+            data = path.read_bytes()
+            if not data.endswith(b"\n"):
+                with path.open("r+b") as f:
+                    f.truncate(data.rfind(b"\n") + 1)
+        new = not path.exists() or path.stat().st_size == 0
+        self.file = path.open("a", newline="")
+        self.writer = csv.DictWriter(self.file, fields, extrasaction="ignore")
+        if new:
+            self.writer.writeheader()
+
+    def write(self, rows: list[dict]) -> None:
+        self.writer.writerows(rows)
+        self.file.flush()
+        os.fsync(self.file.fileno())
+
+    def close(self) -> None:
+        self.file.close()
+
+
+def _check_settings(out: Path, config: BenchConfig) -> None:
+    path = out / "run.json"
+    mine = config.fingerprint()
+    if path.exists():
+        theirs = json.loads(path.read_text()).get("fingerprint")
+        if theirs != mine:
+            raise BenchError(f"{out} holds results made with other settings ({theirs}); this run has {mine}: "
+                             "use another --out, or delete the folder to start again")
+    out.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"fingerprint": mine, "objects": config.objects, "poses": config.poses,
+                                "rankers": list(config.rankers)}, indent=2) + "\n")
+
+
+def _model_id(ranker) -> str:
+    path = getattr(ranker, "model_path", None)
+    if path is None or not Path(path).exists():
+        return ""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:12]
+
+
+# ----- the run -------------------------------------------------------------------------------------
+def available_rankers(config: BenchConfig, registry) -> tuple[list[str], dict[str, str]]:
+    """The requested rankers that are installed, and why each other one is left out."""
+    installed = registry.names("ranker")
+    use, skipped = [], {}
+    for name in config.rankers:
+        if name not in installed:
+            skipped[name] = f"not installed (installed rankers: {', '.join(installed)})"
+        elif name in use:
+            continue
+        else:
+            use.append(name)
+    if not use:
+        raise BenchError(f"none of the rankers {list(config.rankers)} is installed; installed: {installed}")
+    return use, skipped
+
+
+def run(config: BenchConfig, progress: Progress = lambda phase, done, total: None,
+        log: Callable[[str], None] = lambda message: None) -> RunSummary:
+    """Train pairwise (when asked for), run every trial not yet in ``trials.csv``, write the report."""
+    import time
+
+    from bench.grasp import report as grasp_report
+
+    _, members = load_object_set(config.objects)
+    registry = make_registry(config.rig)
+    rankers, skipped = available_rankers(config, registry)
+    registry.get("segmenter", config.rig.segmenter)  # PluginNotFound, listing the installed ones, before any work
+    registry.get("sampler", config.rig.sampler)
+    out = Path(config.out)
+    _check_settings(out, config)
+    summary = RunSummary(rankers, skipped, members)
+    for name, why in skipped.items():
+        log(f"ranker {name!r} skipped: {why}")
+
+    workspace = out / "workspace"
+    trainable = [n for n in rankers if n in config.learners]
+    for name in trainable:
+        ranker = registry.get("ranker", name)
+        if not (callable(getattr(ranker, "for_workspace", None)) and callable(getattr(ranker, "train", None))):
+            raise BenchError(f"ranker {name!r} cannot be trained from selections (no for_workspace/train)")
+    t0 = time.perf_counter()
+    if trainable:
+        summary.training = train(config, members, trainable, workspace, progress, log)
+    summary.timings_s["training"] = time.perf_counter() - t0
+    models = {n: _model_id(registry.get("ranker", n).for_workspace(workspace) if n in trainable
+                           else registry.get("ranker", n)) for n in rankers}
+    summary.models = models
+
+    t0 = time.perf_counter()
+    trials_path = out / "trials.csv"
+    done: dict[tuple[str, int], set[str]] = {}
+    for row in read_rows(trials_path):
+        if row["ranker"] in models and row["model"] != models[row["ranker"]]:
+            continue  # made with another model: redo
+        done.setdefault((row["object"], int(row["pose"])), set()).add(row["ranker"])
+    poses = trial_poses(config.poses)
+    tasks, total = [], len(members) * len(poses)
+    for member in members:
+        for pose in poses:
+            missing = [r for r in rankers if r not in done.get((member.name, pose.index), set())]
+            if missing:
+                tasks.append({"object": member.name, "pose": pose, "missing": missing, "models": models,
+                              "seed": stable_seed(config.seed, member.name, pose.index)})
+    summary.trials_skipped = total - len(tasks)
+    if summary.trials_skipped:
+        log(f"resuming: {summary.trials_skipped} of {total} trials are already in {trials_path}")
+    by_name = {m.name: m for m in members}
+    appender = _Appender(trials_path, TRIAL_FIELDS)
+    try:
+        progress("trials", summary.trials_skipped, total)
+        init = (config.rig, tuple(rankers), tuple(trainable), str(workspace))
+        for k, result in enumerate(_run_tasks(_trial, tasks, init, config.jobs), start=1):
+            task, member = result["task"], by_name[result["task"]["object"]]
+            pose = task["pose"]
+            rows = [dict(row, object=member.name, role=member.role, family=member.family, pose=pose.index,
+                         x_m=pose.x_m, y_m=pose.y_m, yaw_deg=pose.yaw_deg)
+                    for row in result["rows"] if row["ranker"] in task["missing"]]
+            appender.write(rows)
+            summary.trials_run += 1
+            progress("trials", summary.trials_skipped + k, total)
+    finally:
+        appender.close()
+    summary.timings_s["trials"] = time.perf_counter() - t0
+    grasp_report.write_report(out, read_rows(trials_path), summary, config)
+    return summary
+
+
+def train(config: BenchConfig, members: list[Member], trainable: list[str], workspace: Path,
+          progress: Progress, log: Callable[[str], None]) -> dict:
+    """The demonstrator's selections on the trained objects (those not yet in the store), then each
+    trainable ranker retrained when selections were added or it has no model."""
+    store = PreferenceStore.for_workspace(workspace)
+    have = {(s.object_key, s.record.step_id) for s in store.selections()}
+    poses = training_poses(config.selections)
+    trained = [m for m in members if m.role == "trained"]
+    tasks = [{"object": m.name, "pose": pose, "seed": stable_seed(config.seed, "train", m.name, pose.index),
+              "max_tries": config.demo_tries, "finalists": config.demo_finalists, "checks": config.demo_checks}
+             for m in trained for pose in poses if (m.name, f"selection-{pose.index}") not in have]
+    total = len(trained) * len(poses)
+    added = 0
+    appender = _Appender(workspace / "training.csv", TRAINING_FIELDS)
+    try:
+        progress("demonstrations", total - len(tasks), total)
+        init = (config.rig, (), (), str(workspace))
+        for k, result in enumerate(_run_tasks(_selection, tasks, init, config.jobs), start=1):
+            task, pose = result["task"], result["task"]["pose"]
+            if result["selected"] is not None:
+                store.add(SelectionRecord(
+                    object_features=np.asarray(result["features"]), metrics=np.asarray(result["metrics"]),
+                    selected=result["selected"], landmark={"name": task["object"]},
+                    source="scripted-demonstrator", program="bench-grasp", step_id=f"selection-{pose.index}"))
+                added += 1
+            else:
+                log(f"demonstrator: no successful grasp on {task['object']} at training pose {pose.index} "
+                    f"({result['tried']} tried of {result['candidates']} candidates): no selection")
+            appender.write([{"object": task["object"], "selection": pose.index, "x_m": pose.x_m, "y_m": pose.y_m,
+                             "yaw_deg": pose.yaw_deg, "candidates": result["candidates"],
+                             "selected": -1 if result["selected"] is None else result["selected"],
+                             "tried": result["tried"], "succeeded": result["succeeded"], "seed": task["seed"]}])
+            progress("demonstrations", total - len(tasks) + k, total)
+    finally:
+        appender.close()
+    stats = store.stats()
+    info = {"selections": stats.selections, "objects": stats.objects, "rows": stats.rows, "added": added,
+            "wanted": total, "rankers": {}}
+    registry = make_registry(config.rig)
+    for name in trainable:
+        ranker = registry.get("ranker", name).for_workspace(workspace)
+        model = getattr(ranker, "model_path", None)
+        stale = added > 0 or model is None or not Path(model).exists()
+        if stats.selections == 0:
+            log(f"{name}: no selections to train on; it will fall back as it does without a model")
+            continue
+        if stale:
+            progress(f"training {name}", 0, 1)
+            report = ranker.train(workspace=workspace, folds=5 if stats.selections >= 10 else 0, seed=config.seed)
+            cv = getattr(report, "cv", None)
+            info["rankers"][name] = {"cv_pair_accuracy": None if cv is None else round(cv.accuracy, 4),
+                                     "fit_s": round(getattr(report, "fit_seconds", float("nan")), 3)}
+            (workspace / f"{name}-training.json").write_text(json.dumps(info["rankers"][name], indent=2) + "\n")
+            progress(f"training {name}", 1, 1)
+        elif (workspace / f"{name}-training.json").exists():
+            info["rankers"][name] = json.loads((workspace / f"{name}-training.json").read_text())
+    return info

@@ -1,0 +1,31 @@
+"""The benchmarks' commands: ``pbd bench run | segment | rank | grasp | replay``, ``pbd ranker label`` and
+``pbd dataset render``, added through ``pbd_add_commands`` (entry point ``bench`` in the ``pbd`` group).
+
+The core may not import ``bench``, so its commands come from this plugin module, registered exactly as a
+third-party package's would be. It runs last so that the ``pbd ranker`` group other plugins make exists
+when ``pbd ranker label`` is added.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from bench import dataset
+from bench.grasp import cli as grasp_cli
+from bench.grasp import labels_cli
+from bench.rank import bench as rank_bench
+from bench.replay import cli as replay_cli
+from bench.run import bench as run_bench
+from bench.segment import bench as segment_bench
+from pbd.plugins import hookimpl
+
+
+@hookimpl(trylast=True)
+def pbd_add_commands(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+    run_bench.add_parser(bench)
+    segment_bench.add_parser(bench)
+    rank_bench.add_parser(bench)
+    grasp_cli.add_parser(bench)
+    replay_cli.add_parser(bench)
+    labels_cli.add_parser(commands)
+    dataset.add_parser(commands)

@@ -1,0 +1,1 @@
+"""``pbd bench rank``: how long a ranker takes to rank a grasp set."""

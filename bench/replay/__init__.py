@@ -1,0 +1,1 @@
+"""``pbd bench replay``: demonstrated programs replayed on perturbed scenes, ranked against demonstrated grasps."""

@@ -1,0 +1,1 @@
+"""``pbd bench segment``: segmenters scored on labelled RGB-D scenes (mOSD or rendered)."""

@@ -1,0 +1,390 @@
+"""``pbd bench segment``: segmenters scored on labelled scenes, per scene, per mOSD category and overall.
+
+For every scene the cloud is read once (:mod:`pbd.data.pcd`) and handed to each segmenter; only the
+``segment(cloud)`` call is timed. Scores are the Overlap P/R/F with Hungarian matching, the share of
+objects with F >= 0.75 and Richtsfeld's F_os / F_us (:mod:`pbd.data.segmetrics`), pooled over the scenes of
+a category and over all scenes. The results go to ``--out``: ``segment-bench.md`` (the tables, with
+the command, machine and date), ``summary.csv``, ``scenes.csv`` and ``f_by_category.png``.
+
+The CLI wires :func:`add_parser` under ``pbd bench``; :func:`run` is what it calls.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as dt
+import os
+import platform
+import shlex
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pbd.data import mosd
+from pbd.errors import DatasetError, PbdError, PluginFailed
+from pbd.data.pcd import read_pcd
+from pbd.data.segmetrics import SegScores, pool, score_scene, segment_ids
+
+DEFAULT_SEGMENTERS = ("euclidean", "richtsfeld")
+"""Benchmarked when no ``--segmenter`` is given (plus ``oracle`` when it is installed)."""
+
+QUICK_SCENES = 3
+
+SCORE_COLUMNS = ("P", "R", "F", "F>=0.75", "F_os", "F_us")
+
+REFERENCE_F = {
+    "LCCP (PCL 1.13, issue 3)": {
+        "boxes": 0.988,
+        "stacked": 0.877,
+        "occluded": 0.896,
+        "cylindric": 0.799,
+        "mixed": 0.756,
+        "complex": 0.782,
+        "overall": 0.856,
+    }
+}
+"""Overlap F of PCL's supervoxels + LCCP on the even mOSD test scenes, as measured for issue 3;
+drawn as markers on the chart for comparison (not computed here)."""
+
+
+@dataclass(frozen=True)
+class SceneResult:
+    """One segmenter on one scene."""
+
+    segmenter: str
+    scene: str
+    category: str
+    scores: SegScores
+    seconds: float
+    """Wall time of ``segment(cloud)`` alone."""
+    cpu_seconds: float = float("nan")
+    """CPU time of this process during the call (all its threads): less sensitive to other work on
+    the machine than the wall time."""
+
+
+@dataclass(frozen=True)
+class GroupResult:
+    """One segmenter over a group of scenes (a category, or 'overall')."""
+
+    segmenter: str
+    group: str
+    scores: SegScores
+    median_s: float
+    max_s: float
+    median_cpu_s: float = float("nan")
+
+
+def add_parser(bench_subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``segment`` to the ``pbd bench`` subcommands; its ``func`` is :func:`run`."""
+    parser = bench_subparsers.add_parser(
+        "segment",
+        help="score segmenters on labelled scenes (mOSD or your own PCD files)",
+        description=(
+            "Score segmenters on labelled PCD scenes: Overlap P/R/F (Hungarian matching), share of objects "
+            "with F >= 0.75, F_os / F_us, seconds per frame; per scene, per mOSD category and overall. "
+            "Writes Markdown and CSV tables and a PNG chart to --out."
+        ),
+    )
+    parser.add_argument(
+        "--dataset",
+        metavar="DIR",
+        help=f"dataset directory (its test/ folder, or the PCD files in it); default ${mosd.ENV_VAR} "
+        "or ../shared/data/mosd beside the repository",
+    )
+    parser.add_argument(
+        "--segmenter",
+        action="extend",
+        nargs="+",
+        metavar="NAME",
+        help="segmenter(s) to score (repeatable); default: euclidean, richtsfeld and oracle when installed",
+    )
+    parser.add_argument(
+        "--scenes",
+        default="even",
+        metavar="even|all|LIST",
+        help="even-numbered scenes (default), all, or a comma list of names or indices (e.g. 0,16,test24)",
+    )
+    parser.add_argument("--quick", action="store_true", help=f"only {QUICK_SCENES} scenes spread over the selection")
+    parser.add_argument("--out", default="runs/bench-segment", metavar="DIR", help="output directory")
+    parser.set_defaults(func=run)
+    return parser
+
+
+def run(args: argparse.Namespace, registry=None) -> int:
+    """Run the benchmark as ``args`` asks; write the outputs; return the exit code (0)."""
+    from rich.console import Console
+
+    console = Console()
+    if registry is None:
+        from pbd.plugins import default_registry
+
+        registry = default_registry()
+    segmenters = _choose_segmenters(registry, args.segmenter, console)
+    root = mosd.resolve_dataset(args.dataset)
+    scenes = mosd.select_scenes(mosd.list_scenes(root, "test"), args.scenes)
+    if args.quick:
+        scenes = mosd.spread(scenes, QUICK_SCENES)
+    if not scenes:
+        raise DatasetError(str(root), f"no scenes match --scenes {args.scenes}")
+
+    results = evaluate(segmenters, scenes, console=console)
+    groups = summarise(results)
+    out = Path(args.out)
+    paths = write_outputs(results, groups, out, command=command_line(args), dataset=root)
+    _print_summary(console, groups, paths)
+    return 0
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The ``pbd bench segment`` command that reproduces this run (written into the report)."""
+    parts = ["pbd", "bench", "segment"]
+    if args.dataset:
+        parts += ["--dataset", str(args.dataset)]
+    for name in args.segmenter or []:
+        parts += ["--segmenter", name]
+    if args.scenes != "even":
+        parts += ["--scenes", args.scenes]
+    if args.quick:
+        parts.append("--quick")
+    parts += ["--out", str(args.out)]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def _choose_segmenters(registry, names: list[str] | None, console) -> dict[str, object]:
+    if names:
+        return {name: registry.get("segmenter", name) for name in names}  # PluginNotFound lists the choices
+    installed = set(registry.names("segmenter"))
+    chosen = [n for n in DEFAULT_SEGMENTERS if n in installed]
+    missing = [n for n in DEFAULT_SEGMENTERS if n not in installed]
+    if missing:
+        console.print(f"[yellow]not installed, skipped: {', '.join(missing)}[/yellow]")
+    if "oracle" in installed:
+        chosen.append("oracle")
+    if not chosen:
+        registry.get("segmenter", DEFAULT_SEGMENTERS[0])  # raises PluginNotFound with the installed names
+    return {name: registry.get("segmenter", name) for name in chosen}
+
+
+def evaluate(segmenters: dict[str, object], scenes: list[mosd.Scene], console=None) -> list[SceneResult]:
+    """Score every segmenter on every scene, with a progress bar; DatasetError for an unlabelled scene."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    results: list[SceneResult] = []
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=False) as progress:
+        task = progress.add_task("segmenting", total=len(scenes) * len(segmenters))
+        warm_up = read_pcd(scenes[0].path) if scenes else None
+        for name, segmenter in segmenters.items():  # untimed: one-off costs (model loading, imports)
+            progress.update(task, description=f"{name:>12} warm-up")
+            _segment(name, segmenter, warm_up)
+        for scene in scenes:
+            cloud = read_pcd(scene.path)
+            if cloud.labels is None:
+                raise DatasetError(str(scene.path), "has no 'label' field, so it cannot be scored")
+            valid = cloud.valid_mask()
+            n_points = valid.size
+            for name, segmenter in segmenters.items():
+                progress.update(task, description=f"{name:>12} {scene.name:<10}")
+                start, start_cpu = time.perf_counter(), time.process_time()
+                segmentation = _segment(name, segmenter, cloud)
+                seconds, cpu = time.perf_counter() - start, time.process_time() - start_cpu
+                pred = segment_ids(segmentation.segments, n_points)
+                scores = score_scene(cloud.labels, pred, valid)
+                results.append(SceneResult(name, scene.name, scene.category, scores, seconds, cpu))
+                progress.advance(task)
+    return results
+
+
+def _segment(name: str, segmenter, cloud):
+    try:
+        return segmenter.segment(cloud)
+    except PbdError:
+        raise
+    except Exception as exc:
+        where = cloud.meta.get("source", "a scene")
+        raise PluginFailed("segmenter", name, f"on {where}: {type(exc).__name__}: {exc}") from exc
+
+
+def summarise(results: list[SceneResult]) -> list[GroupResult]:
+    """Pooled scores per segmenter: each category present (in mOSD order), then 'overall'."""
+    segmenters = list(dict.fromkeys(r.segmenter for r in results))
+    present = list(dict.fromkeys(r.category for r in results))
+    order = [c for c in mosd.CATEGORY_NAMES if c in present] + [c for c in present if c not in mosd.CATEGORY_NAMES]
+    groups = []
+    for name in segmenters:
+        mine = [r for r in results if r.segmenter == name]
+        for group in order + ["overall"]:
+            members = [r for r in mine if group == "overall" or r.category == group]
+            if not members:
+                continue
+            seconds = np.array([r.seconds for r in members])
+            cpu = float(np.median([r.cpu_seconds for r in members]))
+            scores = pool([r.scores for r in members])
+            groups.append(GroupResult(name, group, scores, float(np.median(seconds)), float(seconds.max()), cpu))
+    return groups
+
+
+def machine_description() -> str:
+    """CPU model and core count, OS and Python, for the report header."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    system = f"{platform.system()} {platform.release()}; Python {platform.python_version()}"
+    return f"{model}, {os.cpu_count()} cores, no GPU used; {system}"
+
+
+def load_average() -> str:
+    """The 1, 5 and 15 minute load averages (other work on the machine inflates the timings)."""
+    try:
+        return " / ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "unknown"
+
+
+def write_outputs(
+    results: list[SceneResult], groups: list[GroupResult], out: Path, command: str, dataset: Path
+) -> dict[str, Path]:
+    """Write the Markdown report, both CSV tables and the chart into ``out``; return their paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "markdown": out / "segment-bench.md",
+        "summary": out / "summary.csv",
+        "scenes": out / "scenes.csv",
+        "chart": out / "f_by_category.png",
+    }
+    _write_summary_csv(groups, paths["summary"])
+    _write_scenes_csv(results, paths["scenes"])
+    paths["markdown"].write_text(markdown_report(results, groups, command, dataset))
+    plot_f_by_category(groups, paths["chart"])
+    return paths
+
+
+def _fmt(value: float) -> str:
+    return f"{value:.3f}"
+
+
+def markdown_report(results: list[SceneResult], groups: list[GroupResult], command: str, dataset: Path) -> str:
+    """The benchmark as Markdown: header facts, overall table, F per category, full per-category table."""
+    scenes = list(dict.fromkeys(r.scene for r in results))
+    when = dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    lines = [
+        "# Segmentation benchmark",
+        "",
+        f"- command: `{command}`",
+        f"- dataset: `{dataset}`, {len(scenes)} scenes: {', '.join(scenes)}",
+        f"- machine: {machine_description()}; load average {load_average()}",
+        f"- date: {when}",
+        "- scores pooled over the points (and objects) of all scenes in a group; s/frame is the wall time of "
+        "`segment()` alone, after one untimed warm-up call per segmenter",
+        "",
+        "## Overall",
+        "",
+        "| segmenter | Overlap P | R | F | F >= 0.75 | F_os | F_us "
+        "| median s/frame | max s/frame | median CPU s/frame |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for g in (g for g in groups if g.group == "overall"):
+        row = g.scores.as_row()
+        cells = [_fmt(row[c]) for c in SCORE_COLUMNS] + [f"{g.median_s:.3f}", f"{g.max_s:.3f}", f"{g.median_cpu_s:.3f}"]
+        lines.append(f"| {g.segmenter} | " + " | ".join(cells) + " |")
+    categories = list(dict.fromkeys(g.group for g in groups if g.group != "overall"))
+    if categories:
+        lines += ["", "## Overlap F per category", "", "| segmenter | " + " | ".join(categories) + " | overall |"]
+        lines.append("|---" * (len(categories) + 2) + "|")
+        for name in dict.fromkeys(g.segmenter for g in groups):
+            by_group = {g.group: g for g in groups if g.segmenter == name}
+            cells = [_fmt(by_group[c].scores.f) if c in by_group else "-" for c in categories + ["overall"]]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines += [
+            "",
+            "## All scores per category",
+            "",
+            "| segmenter | category | scenes | objects | P | R | F | F >= 0.75 | F_os | F_us "
+            "| median s | max s | median CPU s |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for g in groups:
+            row = g.scores.as_row()
+            cells = [str(g.scores.scenes), str(g.scores.objects)] + [_fmt(row[c]) for c in SCORE_COLUMNS]
+            cells += [f"{g.median_s:.3f}", f"{g.max_s:.3f}", f"{g.median_cpu_s:.3f}"]
+            lines.append(f"| {g.segmenter} | {g.group} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _write_summary_csv(groups: list[GroupResult], path: Path) -> None:
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["segmenter", "group", "scenes", "objects", *SCORE_COLUMNS, "median_s", "max_s", "median_cpu_s"])
+        for g in groups:
+            row = g.scores.as_row()
+            writer.writerow(
+                [g.segmenter, g.group, g.scores.scenes, g.scores.objects]
+                + [f"{row[c]:.4f}" for c in SCORE_COLUMNS]
+                + [f"{g.median_s:.4f}", f"{g.max_s:.4f}", f"{g.median_cpu_s:.4f}"]
+            )
+
+
+def _write_scenes_csv(results: list[SceneResult], path: Path) -> None:
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["segmenter", "scene", "category", "objects", "segments", *SCORE_COLUMNS, "seconds", "cpu_seconds"])
+        for r in results:
+            row = r.scores.as_row()
+            writer.writerow(
+                [r.segmenter, r.scene, r.category, r.scores.objects, r.scores.segments]
+                + [f"{row[c]:.4f}" for c in SCORE_COLUMNS]
+                + [f"{r.seconds:.4f}", f"{r.cpu_seconds:.4f}"]
+            )
+
+
+def plot_f_by_category(groups: list[GroupResult], path: Path) -> None:
+    """Grouped bars of Overlap F per category and overall, one colour per segmenter (matplotlib, Agg)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(g.segmenter for g in groups))
+    categories = list(dict.fromkeys(g.group for g in groups))
+    x = np.arange(len(categories))
+    width = 0.8 / max(len(names), 1)
+    fig, ax = plt.subplots(figsize=(max(7.5, 1.3 * len(categories) + 3.5), 4.0), dpi=120)
+    for i, name in enumerate(names):
+        by_group = {g.group: g.scores.f for g in groups if g.segmenter == name}
+        values = [by_group.get(c, np.nan) for c in categories]
+        ax.bar(x - 0.4 + width * (i + 0.5), values, width, label=name)
+    for label, ref in REFERENCE_F.items():
+        if any(c in ref for c in categories if c != "overall"):
+            values = [ref.get(c, np.nan) for c in categories]
+            ax.scatter(x, values, marker="_", s=400, color="black", zorder=3, label=label)
+    ax.set_xticks(x, categories)
+    ax.set_ylim(0.0, 1.05)
+    ax.set_ylabel("Overlap F")
+    ax.set_title("Segmentation: Overlap F per category")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _print_summary(console, groups: list[GroupResult], paths: dict[str, Path]) -> None:
+    from rich.table import Table
+
+    table = Table(title="Overall")
+    for column in ("segmenter", *SCORE_COLUMNS, "median s", "max s"):
+        table.add_column(column, justify="right")
+    for g in (g for g in groups if g.group == "overall"):
+        row = g.scores.as_row()
+        table.add_row(g.segmenter, *(_fmt(row[c]) for c in SCORE_COLUMNS), f"{g.median_s:.3f}", f"{g.max_s:.3f}")
+    console.print(table)
+    for kind, path in paths.items():
+        console.print(f"{kind}: {path}")

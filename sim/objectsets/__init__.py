@@ -1,1 +1,0 @@
-"""Bundled object sets for ``pbd bench grasp --objects NAME`` (see :mod:`sim.objects.sets`)."""
