@@ -18,9 +18,9 @@ Over the environment cloud pc_e (the scene in the object's box padded by 0.03 m)
    when: the fingers (the URDF's: 0.014 m wide, 0.1 m apart inside, 0.129 m outside, 0.06 m long)
    and a palm block of ``palm_depth_m`` behind them are free of points with the fingertips ``init_bite`` (0.005 m) past
    the first surface between the fingers; that surface is within the grasp depth of the sample;
-   pushing the hand in (until a finger would touch a point, at most ``grasp_depth_m``, 0.024 m, the
-   Fetch's hand depth in agile_grasp, past the first surface: the object is held by the outer part
-   of the fingers) is not stopped by the object itself (the object must lie between the
+   pushing the hand in (until a finger would touch a point, at most ``grasp_depth_m``, 0.048 m, past
+   the first surface; agile_grasp's Fetch hand depth is 0.024 m, the URDF's fingers are 0.06 m long,
+   so the object is held by the outer part of the fingers) is not stopped by the object itself (the object must lie between the
    fingers, not under a fingertip); the closing region holds points, at least
    ``min_object_fraction`` of them the object's and ``min_region_points`` fine object points. Among
    the feasible placements the one best centred on the object is taken.

@@ -36,7 +36,7 @@ QUICK_SCENES = 3
 SCORE_COLUMNS = ("P", "R", "F", "F>=0.75", "F_os", "F_us")
 
 REFERENCE_F = {
-    "LCCP (PCL 1.13, issue 3)": {
+    "LCCP (PCL 1.13)": {
         "boxes": 0.988,
         "stacked": 0.877,
         "occluded": 0.896,
@@ -46,8 +46,8 @@ REFERENCE_F = {
         "overall": 0.856,
     }
 }
-"""Overlap F of PCL's supervoxels + LCCP on the even mOSD test scenes, as measured for issue 3;
-drawn as markers on the chart for comparison (not computed here)."""
+"""Overlap F of PCL's supervoxels + LCCP on the even mOSD test scenes, measured once with PCL 1.13
+on this machine (docs/benchmarks.md); drawn as markers on the chart for comparison (not computed here)."""
 
 
 @dataclass(frozen=True)
