@@ -5,12 +5,16 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import os
+import tempfile
 import time
 from pathlib import Path
 
 from rich.console import Console
 
+from pbd.errors import OutputError
 from pbd.events import Notice, RunFinished, RunStarted, StepFailed, StepFinished, StepStarted
+from pbd.signals import interrupts_deferred, sigterm_stops
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -85,13 +89,15 @@ def run_once(program_path: Path, args, seed: int | None, out_dir: Path | None, p
         record.extra["setup_s"] = round(time.perf_counter() - t0, 3)
         interpreter = Interpreter(program, robot, registry, overrides=overrides, observers=observers, seed=seed)
         try:
-            interpreter.run()
+            with sigterm_stops():
+                interpreter.run()
         finally:
-            record.extra["wall_s"] = round(time.perf_counter() - t0, 3)
-            if hasattr(robot, "ground_truth"):
-                record.extra["ground_truth"] = robot.ground_truth()
-            if out_dir is not None:
-                write_outputs(record, interpreter, out_dir)
+            with interrupts_deferred():  # a second Ctrl-C cannot lose or tear the record
+                record.extra["wall_s"] = round(time.perf_counter() - t0, 3)
+                if hasattr(robot, "ground_truth"):
+                    record.extra["ground_truth"] = robot.ground_truth()
+                if out_dir is not None:
+                    write_outputs(record, interpreter, out_dir)
     return record, interpreter
 
 
@@ -127,9 +133,37 @@ def write_outputs(record, interpreter, out_dir: Path) -> None:
         snapshot.save_png(image, out_dir / "snapshot.png")
 
 
+MAX_NAME_CHARS = 100
+"""Longest program name that becomes a folder name of run records."""
+
+
 def run_dir(base: Path, program_name: str, seed: int | None) -> Path:
+    """``base/<program name>/<YYYYmmdd-HHMMSS>-seed<N>`` (or ``-as-written``), always inside ``base``:
+    a name that is not a plain file name (separators, NUL, ``..``, too long) is an OutputError."""
+    name = program_name
+    if not name or name in (".", "..") or len(name) > MAX_NAME_CHARS or \
+            any(c in name for c in ("/", "\\", "\0")) or any(ord(c) < 32 for c in name):
+        raise OutputError(str(base), f"the program name {name[:MAX_NAME_CHARS]!r} cannot be a folder name "
+                          f"(a plain file name of at most {MAX_NAME_CHARS} characters, no '/' or control characters)",
+                          "rename the program (its 'name:')")
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    return base / program_name / f"{stamp}-{'as-written' if seed is None else f'seed{seed}'}"
+    path = base / name / f"{stamp}-{'as-written' if seed is None else f'seed{seed}'}"
+    if not path.resolve().is_relative_to(base.resolve()):
+        raise OutputError(str(base), f"the program name {name!r} would put the record outside it",
+                          "rename the program (its 'name:')")
+    return path
+
+
+def prepare_out_dir(path: Path) -> None:
+    """Create ``path`` and prove it takes a file, before the robot moves; OutputError otherwise."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".pbd-write-check-"):
+            pass
+    except OSError as exc:
+        raise OutputError(str(path), exc.strerror or type(exc).__name__) from exc
+    if not os.access(path, os.W_OK):
+        raise OutputError(str(path), "not writable")
 
 
 def run_command(args) -> int:
@@ -137,6 +171,7 @@ def run_command(args) -> int:
 
     name = load_program(args.program).name
     out_dir = run_dir(args.out, name, args.seed)
+    prepare_out_dir(out_dir)
     record, _ = run_once(args.program, args, args.seed, out_dir, ConsolePrinter(), gui=args.gui)
     console.print(f"[dim]record: {out_dir / 'record.json'}; snapshot: {out_dir / 'snapshot.png'}; "
                   f"wall time {record.extra.get('wall_s', 0):.1f} s[/]")

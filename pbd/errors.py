@@ -203,3 +203,15 @@ class RunStopped(PbdError):
 
     def message(self) -> str:
         return "run stopped on request"
+
+
+@dataclass
+class OutputError(PbdError):
+    """Where results should go cannot take them: checked before the robot moves."""
+
+    path: str
+    problem: str
+    fix: str = "choose another folder with --out"
+
+    def message(self) -> str:
+        return f"cannot write results to {self.path}: {self.problem}; {self.fix}"

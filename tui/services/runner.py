@@ -12,7 +12,7 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
-from pbd.cli_run import run_dir, write_outputs
+from pbd.cli_run import prepare_out_dir, run_dir, write_outputs
 from pbd.events import Observer, RunFinished
 from pbd.interpreter import Interpreter
 from pbd.program import Program
@@ -49,7 +49,12 @@ class ProgramRunner:
 
     def run(self, program: Program, seed: int | None, program_file: str = "") -> RunFinished:
         """The whole program on a fresh world perturbed by ``seed``; the run record is written to
-        ``runs/<name>/<time>-seed<N>/`` when a runs folder is set."""
+        ``runs/<name>/<time>-seed<N>/`` when a runs folder is set (created and checked before the robot
+        moves)."""
+        out_dir = None
+        if self.runs_dir is not None:
+            out_dir = run_dir(self.runs_dir, program.name, seed)
+            prepare_out_dir(out_dir)
         interpreter = self._fresh(program, seed)
         record = RunRecord(program.name, program_file, seed, program.scene, self.backend_name)
         interpreter.observers.insert(0, record)
@@ -60,9 +65,9 @@ class ProgramRunner:
             robot = self.session.robot if self.session else None
             if robot is not None and hasattr(robot, "ground_truth"):
                 record.extra["ground_truth"] = robot.ground_truth()
-            if self.runs_dir is not None:
-                self.last_record_dir = run_dir(self.runs_dir, program.name, seed)
-                write_outputs(record, interpreter, self.last_record_dir)
+            if out_dir is not None:
+                self.last_record_dir = out_dir
+                write_outputs(record, interpreter, out_dir)
 
     def run_step(self, program: Program, step_id: str, seed: int | None) -> RunFinished:
         """One step on the world and state left by the previous runs (a fresh world if there is none,
