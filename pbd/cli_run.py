@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 
 from pbd.errors import OutputError
 from pbd.events import Notice, RunFinished, RunStarted, StepFailed, StepFinished, StepStarted
@@ -49,21 +50,21 @@ class ConsolePrinter:
         if self.quiet:
             return
         if isinstance(event, RunStarted):
-            plugins = ", ".join(f"{k}={v}" for k, v in event.plugins.items())
+            plugins = escape(", ".join(f"{k}={v}" for k, v in event.plugins.items()))
             seed = "as written" if event.seed is None else f"seed {event.seed}"
-            self.out.print(f"[bold]{event.program}[/]: {event.n_steps} steps, {plugins}, scene {seed}")
+            self.out.print(f"[bold]{escape(event.program)}[/]: {event.n_steps} steps, {plugins}, scene {seed}")
         elif isinstance(event, StepStarted):
             pass
         elif isinstance(event, StepFinished):
-            self.out.print(f"  [green]✓[/] {event.index + 1}. {event.step_id} ({event.action}) "
-                           f"[dim]{event.duration_s:.2f} s[/] {event.summary}")
+            self.out.print(f"  [green]✓[/] {event.index + 1}. {escape(event.step_id)} ({event.action}) "
+                           f"[dim]{event.duration_s:.2f} s[/] {escape(str(event.summary))}")
         elif isinstance(event, StepFailed):
-            self.out.print(f"  [red]✗[/] {event.index + 1}. {event.step_id} ({event.action}) "
-                           f"[dim]{event.duration_s:.2f} s[/] {event.error}")
+            self.out.print(f"  [red]✗[/] {event.index + 1}. {escape(event.step_id)} ({event.action}) "
+                           f"[dim]{event.duration_s:.2f} s[/] {escape(str(event.error))}")
         elif isinstance(event, Notice):
-            self.out.print(f"  [yellow]![/] {event.step_id}: {event.message}")
+            self.out.print(f"  [yellow]![/] {escape(event.step_id)}: {escape(str(event.message))}")
         elif isinstance(event, RunFinished):
-            verdict = "[bold green]succeeded[/]" if event.success else f"[bold red]failed[/]: {event.reason}"
+            verdict = "[bold green]succeeded[/]" if event.success else f"[bold red]failed[/]: {escape(event.reason)}"
             self.out.print(f"task {verdict} in {event.duration_s:.1f} s")
 
 
@@ -173,6 +174,6 @@ def run_command(args) -> int:
     out_dir = run_dir(args.out, name, args.seed)
     prepare_out_dir(out_dir)
     record, _ = run_once(args.program, args, args.seed, out_dir, ConsolePrinter(), gui=args.gui)
-    console.print(f"[dim]record: {out_dir / 'record.json'}; snapshot: {out_dir / 'snapshot.png'}; "
+    console.print(f"[dim]record: {escape(str(out_dir / 'record.json'))}; snapshot: {escape(str(out_dir / 'snapshot.png'))}; "
                   f"wall time {record.extra.get('wall_s', 0):.1f} s[/]")
     return 0 if record.success else 1

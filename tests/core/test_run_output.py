@@ -1,18 +1,22 @@
 """Where run records go (pbd.cli_run.run_dir, prepare_out_dir) and the signals around a run
-(pbd.signals): records stay inside --out, an unusable --out fails before the robot moves, SIGTERM stops
+(pbd.signals) and how run events are printed: records stay inside --out, an unusable --out fails before the robot moves, SIGTERM stops
 like Ctrl-C, and a signal during the safety routine waits until it is done."""
 
 from __future__ import annotations
 
+import io
 import os
 import signal
 import time
 from pathlib import Path
 
 import pytest
+from rich.console import Console
 
-from pbd.cli_run import MAX_NAME_CHARS, prepare_out_dir, run_dir
+from pbd.cli_run import MAX_NAME_CHARS, ConsolePrinter, prepare_out_dir, run_dir
 from pbd.errors import OutputError
+from pbd.errors import StepFailed as StepError
+from pbd.events import Notice, RunFinished, RunStarted, StepFailed
 from pbd.signals import Terminated, interrupts_deferred, sigterm_stops
 
 
@@ -80,3 +84,15 @@ def test_a_cleared_deferred_signal_is_dropped():
 def test_record_folder_names_sort_by_time(tmp_path):
     first = run_dir(tmp_path, "p", 0)
     assert Path(first).name[:8].isdigit(), "expected a YYYYmmdd stamp first"
+
+
+def test_user_text_in_events_is_printed_literally():
+    buffer = io.StringIO()
+    printer = ConsolePrinter(Console(file=buffer, width=200, color_system=None))
+    printer(RunStarted("[red]p79", 1, {"ranker": "[/]"}, None))
+    printer(StepFailed(0, "pick[/red]", "select-grasp", 0.1, StepError("pick", "select-grasp", "needs [x] as [/]")))
+    printer(Notice("pick", "[bold]not markup"))
+    printer(RunFinished(False, 0.2, "reason [/]"))
+    text = buffer.getvalue()
+    for literal in ("[red]p79", "ranker=[/]", "pick[/red]", "needs [x] as [/]", "[bold]not markup", "reason [/]"):
+        assert literal in text, f"expected {literal!r} printed as written, got:\n{text}"
