@@ -10,16 +10,15 @@ import sys
 
 from rich.console import Console
 
-from pbd import __version__
+from pbd import __version__, cli_commands
 from pbd.errors import PbdError
+from pbd.plugins import default_registry
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_STOPPED = 0, 1, 2, 130
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from pbd import cli_commands
-    from pbd.plugins import default_registry
-
+    """``pbd`` with the core's commands and every plugin's (``pbd_add_commands``)."""
     parser = argparse.ArgumentParser(prog="pbd", description="Programming by Demonstration with autonomous perception.")
     parser.add_argument("--version", action="version", version=f"pbd {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -27,7 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = bench_parser.add_subparsers(dest="bench", metavar="BENCHMARK")
     bench_parser.set_defaults(func=lambda args: (bench_parser.print_help(), EXIT_USAGE)[1])
     cli_commands.add_core_commands(commands, bench)
-    default_registry().hook.pbd_add_commands(commands=commands, bench=bench)
+    cli_commands.add_plugin_commands(default_registry().hook, commands, bench)
     return parser
 
 

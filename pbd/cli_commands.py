@@ -1,4 +1,6 @@
-"""The core's own commands: ``run``, ``validate`` and ``plugins`` (benchmarks come from :mod:`bench.plugin`)."""
+"""The core's own commands: ``run``, ``validate`` and ``plugins`` (benchmarks come from :mod:`bench.plugin`),
+and the plugins' commands, added through ``pbd_add_commands`` into ``pbd``, ``pbd bench`` and the core's
+groups ``pbd ranker`` and ``pbd segmenter`` (:mod:`pbd.cli_groups`)."""
 
 from __future__ import annotations
 
@@ -8,7 +10,10 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
+from pbd.cli_groups import CommandGroup, core_groups
 from pbd.errors import PbdError, ProgramValidationError
+from pbd.plugin_types import PLUGIN_KINDS
+from pbd.plugins import default_registry
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -22,15 +27,29 @@ def add_core_commands(commands: argparse._SubParsersAction, bench: argparse._Sub
     p.add_argument("files", nargs="+", type=Path, metavar="FILE")
     p.set_defaults(func=validate)
 
-    p = commands.add_parser("plugins", help="list installed plugins by kind")
+    p = commands.add_parser("plugins", help="list installed plugins by kind", epilog=_kinds_epilog(),
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
     p.set_defaults(func=list_plugins)
 
 
-def known_plugins() -> dict[str, list[str]]:
-    from pbd.plugins import default_registry
+def _kinds_epilog() -> str:
+    width = max(len(kind.name) for kind in PLUGIN_KINDS)
+    return "plugin kinds:\n" + "\n".join(f"  {kind.name:<{width}}  {kind.description} ({kind.hook})"
+                                         for kind in PLUGIN_KINDS)
 
-    registry = default_registry()
-    return {kind: registry.names(kind) for kind in ("segmenter", "sampler", "ranker")}
+
+def add_plugin_commands(hook, commands: argparse._SubParsersAction,
+                        bench: argparse._SubParsersAction) -> dict[str, CommandGroup]:
+    """Call ``pbd_add_commands`` on every plugin of ``hook`` (a registry's or a manager's), with the
+    ``pbd`` subparsers, the ``pbd bench`` subparsers and the core's groups; returns the groups by name."""
+    groups = core_groups(commands)
+    hook.pbd_add_commands(commands=commands, bench=bench, **groups)
+    return groups
+
+
+def known_plugins() -> dict[str, list[str]]:
+    """Installed plugin names of each kind a program chooses, for :func:`pbd.loader.load_program`."""
+    return default_registry().program_names()
 
 
 def validate(args) -> int:
@@ -53,8 +72,6 @@ def validate(args) -> int:
 
 
 def list_plugins(args) -> int:
-    from pbd.plugins import default_registry
-
     table = Table(title="installed pbd plugins")
     for col in ("kind", "name", "version", "from"):
         table.add_column(col)

@@ -11,6 +11,7 @@ from pathlib import Path
 from rich.console import Console
 
 from pbd.events import Notice, RunFinished, RunStarted, StepFailed, StepFinished, StepStarted
+from pbd.plugin_types import GroundTruthRobot
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -71,8 +72,7 @@ def run_once(program_path: Path, args, seed: int | None, out_dir: Path | None, p
     from pbd.run_record import RunRecord
 
     registry = default_registry()
-    known = {kind: registry.names(kind) for kind in ("segmenter", "sampler", "ranker")}
-    program = load_program(program_path, known_plugins=known)
+    program = load_program(program_path, known_plugins=registry.program_names())
     if getattr(args, "strategy", None):
         program = with_strategy(program, args.strategy, str(program_path))
     backend = registry.get("backend", args.backend)
@@ -88,7 +88,7 @@ def run_once(program_path: Path, args, seed: int | None, out_dir: Path | None, p
             interpreter.run()
         finally:
             record.extra["wall_s"] = round(time.perf_counter() - t0, 3)
-            if hasattr(robot, "ground_truth"):
+            if isinstance(robot, GroundTruthRobot):
                 record.extra["ground_truth"] = robot.ground_truth()
             if out_dir is not None:
                 write_outputs(record, interpreter, out_dir)

@@ -1,15 +1,17 @@
 """Hook specifications: the plugin author's reference.
 
 A plugin is a module (or object) registered under the entry-point group ``pbd`` whose functions
-carry these names, marked with :data:`pbd.hookimpl`. The built-in plugins in ``plugins/`` register
-exactly this way. Each ``pbd_*`` registration hook returns a list of plugin objects; users select one
+carry these names, marked with :data:`pbd.hookimpl` (``from pbd import hookimpl``). The built-in
+plugins in ``plugins/`` register exactly this way. An implementation may take only some of a hook's
+arguments (``def pbd_add_commands(commands): ...``); pluggy passes it those it names. Each ``pbd_*`` registration hook returns a list of plugin objects; users select one
 by its ``name`` (in a program's ``plugins:``, a step's override, ``--segmenter/--sampler/--ranker`` on
 the command line, or in the TUI). Names must be unique per kind; a clash is reported when the plugins
 load, naming both sources.
 
 Plugin objects are plain classes with the attributes and method of the protocols in
 :mod:`pbd.plugin_types`: a ``name``, a ``version`` and one working method. They are created once per
-process and called many times; keep per-call state local.
+process and called many times; keep per-call state local. Optional capabilities (a ranker that can be
+trained, a backend with named scenes, a robot that knows the ground truth) are protocols there too.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import pluggy
 if TYPE_CHECKING:
     import argparse
 
+    from pbd.cli_groups import CommandGroup
     from pbd.plugin_types import GraspRanker, GraspSampler, RobotBackend, Segmenter, SelectionRecord
 
 hookspec = pluggy.HookspecMarker("pbd")
@@ -80,10 +83,21 @@ def pbd_robot_backends() -> list["RobotBackend"]:
 
 
 @hookspec
-def pbd_add_commands(commands: "argparse._SubParsersAction", bench: "argparse._SubParsersAction") -> None:
-    """Add command-line subcommands: to ``pbd`` itself (``commands``) or under ``pbd bench`` (``bench``).
+def pbd_add_commands(
+    commands: "argparse._SubParsersAction",
+    bench: "argparse._SubParsersAction",
+    ranker: "CommandGroup",
+    segmenter: "CommandGroup",
+) -> None:
+    """Add command-line subcommands: to ``pbd`` itself (``commands``), under ``pbd bench`` (``bench``),
+    under ``pbd ranker`` (``ranker``) or under ``pbd segmenter`` (``segmenter``).
 
-    Called once when the CLI builds its parser. Give each parser ``set_defaults(func=...)``; the function
-    receives the parsed ``argparse.Namespace`` and returns the exit code. This is how packages that the
-    core may not import (the simulator, the TUI) add ``pbd tui``, ``pbd bench grasp`` and the like.
+    Called once when the CLI builds its parser. ``commands`` and ``bench`` are argparse subparsers
+    actions; ``ranker`` and ``segmenter`` are the core's command groups
+    (:class:`pbd.cli_groups.CommandGroup`), whose ``add_parser`` is argparse's: a group appears in
+    ``pbd --help`` once a plugin adds a subcommand to it. Give each parser ``set_defaults(func=...)``;
+    the function receives the parsed ``argparse.Namespace`` and returns the exit code. This is how
+    packages that the core may not import (the simulator, the TUI) add ``pbd tui``, ``pbd bench grasp``,
+    ``pbd ranker train`` and the like. Take only the arguments you use: an implementation written before
+    ``ranker`` and ``segmenter`` existed (``pbd_add_commands(commands, bench)``) keeps working.
     """

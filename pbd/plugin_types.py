@@ -1,9 +1,18 @@
-"""What a plugin object looks like, per kind, and what rankers are given."""
+"""What a plugin object looks like, per kind, what rankers are given, and the optional capabilities.
+
+Every kind of plugin has a protocol (:class:`Segmenter`, :class:`GraspSampler`, :class:`GraspRanker`,
+:class:`RobotBackend`) and a registration hook; :data:`PLUGIN_KINDS` lists them once for the whole
+program (the registry, ``pbd plugins``, the validator, the TUI). Some commands need more than a kind's
+one working method: the capability protocols (:class:`TrainableRanker`, :class:`SelectionLearner`,
+:class:`SceneCatalog`, :class:`GroundTruthRobot`) name that extra, and the core checks for it with
+``isinstance``. A plugin object offers a capability by having the method; it need not inherit anything.
+"""
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
-from typing import ContextManager, Protocol, runtime_checkable
+from typing import Callable, ContextManager, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -12,12 +21,11 @@ from pbd.grasp import Grasp, GripperGeometry
 from pbd.robot import Robot
 from pbd.segment import Segment, Segmentation
 
-KINDS = ("segmenter", "sampler", "ranker")
-"""The plugin kinds, as users name them (``plugins: {segmenter: ..., sampler: ..., ranker: ...}``)."""
-
 
 @runtime_checkable
 class Segmenter(Protocol):
+    """Splits a cloud into objects (``segment`` action); registered with ``pbd_segmenters``."""
+
     name: str
     version: str
 
@@ -26,6 +34,8 @@ class Segmenter(Protocol):
 
 @runtime_checkable
 class GraspSampler(Protocol):
+    """Proposes candidate grasps on one object (``generate-grasps``); registered with ``pbd_grasp_samplers``."""
+
     name: str
     version: str
 
@@ -63,6 +73,8 @@ class Ranking:
 
 @runtime_checkable
 class GraspRanker(Protocol):
+    """Orders candidate grasps best first (``generate-grasps``); registered with ``pbd_grasp_rankers``."""
+
     name: str
     version: str
 
@@ -93,3 +105,98 @@ class RobotBackend(Protocol):
     def open(self, scene: str | None, seed: int | None, gui: bool = False) -> ContextManager[Robot]:
         """A context manager yielding a ready robot on ``scene`` perturbed by ``seed`` (None: as written)."""
         ...
+
+
+# ----- optional capabilities ---------------------------------------------------------------------
+Progress = Callable[[str, int, int], None]
+"""``progress(description, completed, total)``: what long work reports as it goes (a CLI bar, a TUI widget)."""
+
+
+@runtime_checkable
+class TrainingReport(Protocol):
+    """What :meth:`TrainableRanker.train` returns: whatever the ranker wants to say about the model it made."""
+
+    def rows_for_display(self) -> list[tuple[str, str]]:
+        """(what, value) rows, both plain text, that ``pbd ranker train`` prints as a two-column table, in order."""
+        ...
+
+
+@runtime_checkable
+class TrainableRanker(Protocol):
+    """A :class:`GraspRanker` that can retrain its model: what ``pbd ranker train --ranker NAME`` needs.
+
+    The built-in ``pairwise`` (from the preference store) and ``agile`` (from labelled grasp outcomes)
+    rankers are trainable; ``pbd ranker train`` on any other ranker is an error listing those that are."""
+
+    def train(self, workspace: str | os.PathLike | None = None, progress: Progress | None = None, folds: int = 5,
+              seed: int = 0) -> TrainingReport:
+        """Fit a new model from the training data in ``workspace`` (None: ``$PBD_WORKSPACE`` or ./workspace,
+        or the workspace the ranker is bound to), write it where :meth:`GraspRanker.rank` reads it, and
+        report. ``folds`` asks for that many cross-validation folds first (0: skip); ``progress`` is called
+        as the work goes on. Called by ``pbd ranker train`` and by benchmarks that train as they run; raise a
+        :class:`pbd.errors.PbdError` when there is nothing to train on."""
+        ...
+
+
+@runtime_checkable
+class SelectionLearner(TrainableRanker, Protocol):
+    """A :class:`TrainableRanker` that learns from the grasp selections stored in a workspace (``pairwise``).
+
+    Benchmarks that let a scripted demonstrator select grasps (``pbd bench grasp``) bind such a ranker to
+    a scratch workspace, so that the user's own preference store and model stay untouched."""
+
+    def for_workspace(self, workspace: str | os.PathLike) -> "SelectionLearner":
+        """A ranker of the same kind that reads and trains its model in ``workspace`` instead of its own."""
+        ...
+
+
+@runtime_checkable
+class SceneCatalog(Protocol):
+    """A :class:`RobotBackend` that has named scenes to choose from (the simulator; a real robot has none).
+
+    The TUI offers these names when a demonstration starts and in the editor's ``scene`` field."""
+
+    def scene_names(self) -> list[str]:
+        """The scene names ``open(scene, ...)`` accepts, sorted; cheap to call (no robot is opened)."""
+        ...
+
+
+@runtime_checkable
+class GroundTruthRobot(Protocol):
+    """A :class:`pbd.robot.Robot` that knows the true state of its scene (a simulator, a motion-capture rig).
+
+    ``pbd run`` and the TUI's runs write it into the run record (``extra.ground_truth``) after the run, so
+    a record can be scored against where the objects really ended up."""
+
+    def ground_truth(self) -> dict:
+        """Plain JSON-able data about the scene now: every object's true pose and extent, and the table."""
+        ...
+
+
+# ----- the kinds ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PluginKind:
+    """One kind of plugin: what users call it, the hook that registers it, what it does."""
+
+    name: str
+    """As users name it: ``plugins: {segmenter: ...}``, ``--segmenter``, ``pbd plugins``'s kind column."""
+    hook: str
+    """The registration hook in :mod:`pbd.hookspecs` that returns the plugin objects of this kind."""
+    description: str
+    protocol: type
+    """What a plugin object of this kind looks like."""
+    chosen_in_programs: bool
+    """Whether a program's ``plugins:`` (and a step's override) chooses one; a backend is chosen per run."""
+
+
+PLUGIN_KINDS: tuple[PluginKind, ...] = (
+    PluginKind("segmenter", "pbd_segmenters", "splits the captured cloud into objects", Segmenter, True),
+    PluginKind("sampler", "pbd_grasp_samplers", "proposes candidate grasps on one object", GraspSampler, True),
+    PluginKind("ranker", "pbd_grasp_rankers", "orders candidate grasps best first", GraspRanker, True),
+    PluginKind("backend", "pbd_robot_backends", "opens a robot: the simulator or a real one's bridge", RobotBackend,
+               False),
+)
+"""Every plugin kind, in the order ``pbd plugins`` lists them. The one list: add a kind here (and its hook)."""
+
+KINDS: tuple[str, ...] = tuple(kind.name for kind in PLUGIN_KINDS if kind.chosen_in_programs)
+"""The kinds a program chooses, as users name them (``plugins: {segmenter: ..., sampler: ..., ranker: ...}``)."""

@@ -9,20 +9,14 @@ from typing import Any
 
 import pluggy
 
-from pbd import hookspecs
+from pbd import hookimpl, hookspecs
 from pbd.errors import PluginConflict, PluginNotFound
+from pbd.plugin_types import KINDS, PLUGIN_KINDS
 
-hookimpl = pluggy.HookimplMarker("pbd")
-"""Mark plugin functions with this: ``@hookimpl def pbd_segmenters(): ...``."""
+__all__ = ["ENTRY_POINT_GROUP", "PluginInfo", "PluginRegistry", "default_registry", "hookimpl",
+           "installed_distributions", "make_manager"]
 
 ENTRY_POINT_GROUP = "pbd"
-
-_KIND_HOOKS = {
-    "segmenter": "pbd_segmenters",
-    "sampler": "pbd_grasp_samplers",
-    "ranker": "pbd_grasp_rankers",
-    "backend": "pbd_robot_backends",
-}
 
 
 @dataclass(frozen=True)
@@ -42,9 +36,9 @@ class PluginRegistry:
 
     def __init__(self, manager: pluggy.PluginManager):
         self.manager = manager
-        self._by_kind: dict[str, dict[str, PluginInfo]] = {kind: {} for kind in _KIND_HOOKS}
-        for kind, hook_name in _KIND_HOOKS.items():
-            hook = getattr(manager.hook, hook_name)
+        self._by_kind: dict[str, dict[str, PluginInfo]] = {kind.name: {} for kind in PLUGIN_KINDS}
+        for plugin_kind in PLUGIN_KINDS:
+            kind, hook = plugin_kind.name, getattr(manager.hook, plugin_kind.hook)
             for impl in hook.get_hookimpls():
                 source = _describe_source(manager, impl.plugin)
                 for obj in impl.function() or []:
@@ -59,6 +53,11 @@ class PluginRegistry:
 
     def names(self, kind: str) -> list[str]:
         return sorted(self._by_kind[kind])
+
+    def program_names(self) -> dict[str, list[str]]:
+        """The installed names of each kind a program chooses (:data:`pbd.plugin_types.KINDS`), as
+        :func:`pbd.loader.load_program` takes them (``known_plugins``)."""
+        return {kind: self.names(kind) for kind in KINDS}
 
     def get(self, kind: str, name: str) -> Any:
         """The plugin object of ``kind`` called ``name``; PluginNotFound lists the installed names."""

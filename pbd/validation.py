@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import Any, Mapping, Sequence
 
 from pbd.errors import ProgramError
+from pbd.plugin_types import KINDS
 from pbd.program import Landmark, Program
 from pbd.source_map import Path, SourceMap
 
@@ -161,7 +162,7 @@ class _Checker:
         if plugins is None:
             return
         explicit = plugins.model_fields_set if "plugins" in self.program.model_fields_set else set()
-        for kind in ("segmenter", "sampler", "ranker"):
+        for kind in KINDS:
             name = getattr(plugins, kind, None)
             if kind in explicit:
                 self.check_plugin_name(kind, name, ("plugins", kind), None)

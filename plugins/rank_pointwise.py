@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from pbd import hookimpl
 from pbd.metrics import pointwise_scores
 from pbd.plugin_types import Ranking, RankingContext
-from pbd.plugins import hookimpl
 
 
 class PointwiseRanker:

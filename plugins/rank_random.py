@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pbd import hookimpl
 from pbd.plugin_types import Ranking, RankingContext
-from pbd.plugins import hookimpl
 
 
 class RandomRanker:

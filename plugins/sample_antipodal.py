@@ -49,11 +49,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 from threadpoolctl import threadpool_limits
 
+from pbd import hookimpl
 from pbd.cloud import PointCloud
 from pbd.geometry import matrix_from_quaternion, quaternion_from_matrix
 from pbd.grasp import FETCH_GRIPPER, Grasp, GripperGeometry
 from pbd.metrics import ENV_PAD_M, principal_axes
-from pbd.plugins import hookimpl
 from pbd.segment import Segment, Segmentation
 
 

@@ -31,9 +31,9 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 from threadpoolctl import threadpool_limits
 
+from pbd import hookimpl
 from pbd.cloud import PointCloud
 from pbd.plane import fit_plane, orient_plane, plane_basis, plane_distances, ransac_plane
-from pbd.plugins import hookimpl
 from pbd.segment import Segment, Segmentation
 
 BASE_FRAME = "base_link"

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from pbd import hookimpl
 from pbd.cloud import PointCloud
 from pbd.errors import PluginFailed
 from pbd.plane import fit_plane, orient_plane, ransac_plane
-from pbd.plugins import hookimpl
 from pbd.segment import Segment, Segmentation
 
 

@@ -11,8 +11,8 @@ import contextlib
 from typing import TYPE_CHECKING, Iterator
 
 import pbd
+from pbd import hookimpl
 from pbd.errors import SceneError
-from pbd.plugins import hookimpl
 
 if TYPE_CHECKING:
     from sim.camera import DepthNoise

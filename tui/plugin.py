@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pbd.plugins import hookimpl
+from pbd import hookimpl
 
 
 @hookimpl

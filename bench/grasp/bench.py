@@ -31,7 +31,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 from pbd.errors import PbdError
-from pbd.plugin_types import SelectionRecord
+from pbd.plugin_types import SelectionLearner, SelectionRecord
 from pbd.preferences import PreferenceStore
 from bench.grasp.trial import RigSettings, TrialRig, make_registry, stable_seed, trial_poses, training_poses
 from bench.grasp.sets import Member, load_object_set
@@ -300,7 +300,7 @@ def run(config: BenchConfig, progress: Progress = lambda phase, done, total: Non
     trainable = [n for n in rankers if n in config.learners]
     for name in trainable:
         ranker = registry.get("ranker", name)
-        if not (callable(getattr(ranker, "for_workspace", None)) and callable(getattr(ranker, "train", None))):
+        if not isinstance(ranker, SelectionLearner):
             raise BenchError(f"ranker {name!r} cannot be trained from selections (no for_workspace/train)")
     t0 = time.perf_counter()
     if trainable:

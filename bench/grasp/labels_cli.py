@@ -1,7 +1,7 @@
 """``pbd ranker label``: the command-line face of :mod:`bench.grasp.labels`, added by :mod:`bench.plugin`.
 
-The command goes under ``pbd ranker`` beside ``train`` and ``stats`` (which the ``pairwise`` plugin
-adds); :mod:`bench.plugin` adds it last so that parser exists, and it makes it when ``pairwise`` is not installed.
+The command goes under the core's ``pbd ranker`` group beside ``train`` and ``stats`` (which the
+``pairwise`` plugin adds), whichever plugin adds its subcommand first.
 The simulator is imported when the command runs, not when the CLI builds its parser.
 """
 
@@ -11,24 +11,12 @@ import argparse
 from pathlib import Path
 
 from bench.options import add_image_option
+from pbd.cli_groups import CommandGroup
 
 
-def _ranker_subcommands(commands: argparse._SubParsersAction) -> argparse._SubParsersAction:
-    """The subcommands of ``pbd ranker``, making ``pbd ranker`` when no other plugin has."""
-    ranker = commands.choices.get("ranker")
-    if ranker is None:
-        ranker = commands.add_parser("ranker", help="train and inspect learning grasp rankers")
-        ranker.add_subparsers(dest="ranker_command", metavar="SUBCOMMAND")
-        ranker.set_defaults(func=lambda args: (ranker.print_help(), 2)[1])
-    for action in ranker._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            return action
-    return ranker.add_subparsers(dest="ranker_command", metavar="SUBCOMMAND")
-
-
-def add_parser(commands):
-    sub = _ranker_subcommands(commands)
-    p = sub.add_parser(
+def add_parser(ranker: CommandGroup) -> None:
+    """``label`` under ``pbd ranker`` (the group ``pbd_add_commands`` gets as ``ranker``)."""
+    p = ranker.add_parser(
         "label", help="label grasp outcomes in simulation (training data of the agile ranker)",
         description="Sample antipodal candidates on catalog objects, try each in the simulator from the same "
                     "start state, and record success; appended look by look, a rerun resumes.")

@@ -8,7 +8,7 @@ the distance of the grasp point to the object's box centre (metric m4). Install 
 import numpy as np
 
 from pbd.plugin_types import Ranking
-from pbd.plugins import hookimpl
+from pbd import hookimpl
 
 
 class TopDownRanker:

@@ -15,7 +15,7 @@ imported only when a model is loaded, trained, or a ranking is made.
 
 from __future__ import annotations
 
-from pbd.plugins import hookimpl
+from pbd import hookimpl
 from plugins.rank_agile.ranker import AgileRanker
 
 __all__ = ["AgileRanker"]

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import os
 
-from pbd.plugins import hookimpl
+from pbd import hookimpl
 from pbd.preferences import pair_vectors, pairwise_rows
+from plugins.rank_pairwise.commands import add_commands
 from plugins.rank_pairwise.ranker import FALLBACK_WARNING, PairwiseRanker
 
 __all__ = ["AUTOTRAIN_ENV", "FALLBACK_WARNING", "PairwiseRanker", "pair_vectors", "pairwise_rows"]
@@ -43,7 +44,6 @@ def pbd_grasp_selected(record):
 
 
 @hookimpl
-def pbd_add_commands(commands, bench):
-    from plugins.rank_pairwise.commands import add_commands
-
-    add_commands(commands)
+def pbd_add_commands(ranker):
+    """``pbd ranker train`` and ``pbd ranker stats``."""
+    add_commands(ranker)

@@ -1,23 +1,28 @@
-"""``pbd ranker train`` and ``pbd ranker stats``."""
+"""``pbd ranker train`` (any :class:`pbd.plugin_types.TrainableRanker`) and ``pbd ranker stats``, added to
+the core's ``pbd ranker`` group."""
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
 from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
+
+from pbd.cli_groups import CommandGroup
+from pbd.errors import ModelError, PluginNotFound
+from pbd.plugin_types import TrainableRanker
+from pbd.plugins import PluginRegistry, default_registry
+from pbd.preferences import PreferenceStore, store_path
+from plugins.rank_pairwise.model_file import load_model, model_path
 
 console = Console(highlight=False)
 
 
-def add_commands(commands: argparse._SubParsersAction) -> None:
-    ranker = commands.add_parser("ranker", help="train and inspect learning grasp rankers")
-    sub = ranker.add_subparsers(dest="ranker_command", metavar="SUBCOMMAND")
-    ranker.set_defaults(func=lambda args: (ranker.print_help(), 2)[1])
-
-    p = sub.add_parser("train", help="retrain a ranker from the workspace's preference store")
+def add_commands(ranker: CommandGroup) -> None:
+    """``train`` and ``stats`` under ``pbd ranker`` (the group ``pbd_add_commands`` gets as ``ranker``)."""
+    p = ranker.add_parser("train", help="retrain a ranker from the workspace's preference store")
     p.add_argument("--ranker", default="pairwise", help="the ranker to train (default: pairwise)")
     p.add_argument("--workspace", type=Path, default=None, metavar="DIR",
                    help="workspace folder (default: $PBD_WORKSPACE or ./workspace)")
@@ -25,25 +30,21 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=train_command)
 
-    p = sub.add_parser("stats", help="how many selections, objects and rows the preference store holds")
+    p = ranker.add_parser("stats", help="how many selections, objects and rows the preference store holds")
     p.add_argument("--workspace", type=Path, default=None, metavar="DIR",
                    help="workspace folder (default: $PBD_WORKSPACE or ./workspace)")
     p.set_defaults(func=stats_command)
 
 
-def trainable_rankers(registry) -> list[str]:
-    return [n for n in registry.names("ranker") if callable(getattr(registry.get("ranker", n), "train", None))]
+def trainable_rankers(registry: PluginRegistry) -> list[str]:
+    """The installed rankers ``pbd ranker train`` can train, sorted."""
+    return [n for n in registry.names("ranker") if isinstance(registry.get("ranker", n), TrainableRanker)]
 
 
 def train_command(args) -> int:
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from pbd.errors import PluginNotFound
-    from pbd.plugins import default_registry
-
     registry = default_registry()
     ranker = registry.get("ranker", args.ranker)
-    if not callable(getattr(ranker, "train", None)):
+    if not isinstance(ranker, TrainableRanker):
         raise PluginNotFound("trainable ranker", args.ranker, trainable_rankers(registry))
     t0 = time.perf_counter()
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
@@ -66,8 +67,6 @@ def train_command(args) -> int:
 
 
 def stats_command(args) -> int:
-    from pbd.preferences import PreferenceStore, store_path
-
     path = store_path(args.workspace)
     if not path.exists():
         console.print(f"no preference store at {path} yet: 0 selections")
@@ -86,9 +85,6 @@ def stats_command(args) -> int:
     if stats.first_at:
         table.add_row("first / last", f"{stats.first_at} / {stats.last_at}")
     console.print(table)
-    from pbd.errors import ModelError
-    from plugins.rank_pairwise.model_file import load_model, model_path
-
     mp = model_path(args.workspace)
     try:
         if mp.exists():

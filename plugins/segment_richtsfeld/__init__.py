@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import os
 
-from pbd.plugins import hookimpl
+from pbd import hookimpl
 from plugins.segment_richtsfeld.segmenter import RichtsfeldSegmenter
 from plugins.segment_richtsfeld.svm_model import DEFAULT_MODEL_PATH
+from plugins.segment_richtsfeld.train import add_commands
 
 MODEL_ENV_VAR = "PBD_RICHTSFELD_MODEL"
 """A model file to use instead of the shipped default (one made by ``pbd segmenter train``)."""
@@ -36,8 +37,6 @@ def pbd_segmenters():
 
 
 @hookimpl
-def pbd_add_commands(commands, bench):
+def pbd_add_commands(segmenter):
     """``pbd segmenter train``."""
-    from plugins.segment_richtsfeld.train import add_commands
-
-    add_commands(commands)
+    add_commands(segmenter)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbd.data import mosd
+from pbd.cli_groups import CommandGroup
 from pbd.cloud import PointCloud
 from pbd.errors import DatasetError
 from pbd.data.pcd import read_pcd
@@ -163,11 +164,10 @@ def train(
     )
 
 
-def add_commands(commands: argparse._SubParsersAction) -> None:
-    """``pbd segmenter train``: the parser, with ``func`` set to :func:`run_train`."""
-    segmenter = commands.add_parser("segmenter", help="commands of the richtsfeld segmenter")
-    sub = segmenter.add_subparsers(dest="segmenter_command", required=True)
-    parser = sub.add_parser(
+def add_commands(segmenter: CommandGroup) -> None:
+    """``pbd segmenter train`` in the core's ``pbd segmenter`` group: the parser, with ``func`` set to
+    :func:`run_train`."""
+    parser = segmenter.add_parser(
         "train",
         help="train the richtsfeld relation SVMs on labelled PCD scenes",
         description="Train the two relation SVMs of the richtsfeld segmenter from labelled PCD scenes "

@@ -12,6 +12,8 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Callable, TypeVar
 
+from pbd.plugin_types import SceneCatalog
+
 T = TypeVar("T")
 
 
@@ -68,12 +70,11 @@ class RobotSession:
 
 
 def scene_names(backend_name: str, backend) -> list[str]:
-    """Scenes a backend offers: its ``scene_names()`` if it has one, the simulator's bundled scenes for
-    ``sim``, else none (a real robot has only the scene in front of it)."""
-    names = getattr(backend, "scene_names", None)
-    if callable(names):
+    """Scenes a backend offers: its ``scene_names()`` if it is a :class:`pbd.plugin_types.SceneCatalog`,
+    the simulator's bundled scenes for ``sim``, else none (a real robot has only the scene in front of it)."""
+    if isinstance(backend, SceneCatalog):
         try:
-            return list(names())
+            return list(backend.scene_names())
         except Exception:
             return []
     if backend_name == "sim":

@@ -15,6 +15,7 @@ from pathlib import Path
 from pbd.cli_run import run_dir, write_outputs
 from pbd.events import Observer, RunFinished
 from pbd.interpreter import Interpreter
+from pbd.plugin_types import GroundTruthRobot
 from pbd.program import Program
 from pbd.run_record import RunRecord
 from tui.services.robot_thread import RobotSession
@@ -58,7 +59,7 @@ class ProgramRunner:
         finally:
             interpreter.observers.remove(record)
             robot = self.session.robot if self.session else None
-            if robot is not None and hasattr(robot, "ground_truth"):
+            if isinstance(robot, GroundTruthRobot):
                 record.extra["ground_truth"] = robot.ground_truth()
             if self.runs_dir is not None:
                 self.last_record_dir = run_dir(self.runs_dir, program.name, seed)

@@ -9,6 +9,8 @@ from textual.containers import Horizontal, Vertical
 from textual.message import Message
 from textual.widgets import Label, Select
 
+from pbd.plugin_types import KINDS
+
 
 @dataclass
 class PluginChosen(Message):
@@ -29,7 +31,7 @@ class PluginBar(Vertical):
         self.installed, self.chosen = installed, dict(chosen)
 
     def compose(self) -> ComposeResult:
-        for kind in ("segmenter", "sampler", "ranker"):
+        for kind in KINDS:
             names = list(self.installed.get(kind, []))
             value = self.chosen.get(kind)
             if value and value not in names:

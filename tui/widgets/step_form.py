@@ -20,10 +20,12 @@ from textual.containers import VerticalScroll
 from textual.message import Message
 from textual.widgets import Input, Label, Select, Static
 
+from pbd.plugin_types import KINDS
 from pbd.schema_errors import STEP_MODELS
 from tui.services.document import ProgramDocument
 
-PLUGIN_FIELDS = {"segmenter": "segmenter", "sampler": "sampler", "ranker": "ranker"}
+PLUGIN_FIELDS = {kind: kind for kind in KINDS}
+"""A step's plugin field -> the plugin kind it names (the same word)."""
 DEFAULT = "(program default)"
 
 
