@@ -12,6 +12,7 @@ from bench.grasp import report as grasp_report
 from bench.grasp.bench import BenchConfig, BenchError, RunSummary, read_rows, run
 from bench.grasp.trial import RigSettings, trial_poses, training_poses
 from bench.grasp.sets import parse_object_set
+from pbd.cli_commands import add_plugin_commands
 
 PLUGINS = ("plugins.segment_oracle", "plugins.sample_antipodal", "plugins.rank_random", "plugins.rank_pointwise",
            "plugins.rank_pairwise")
@@ -160,7 +161,7 @@ def test_cli_command_registers_through_the_plugin_hook(tmp_path):
     parser = argparse.ArgumentParser(prog="pbd")
     commands = parser.add_subparsers(dest="command")
     bench = commands.add_parser("bench").add_subparsers(dest="bench")
-    manager.hook.pbd_add_commands(commands=commands, bench=bench)
+    add_plugin_commands(manager.hook, commands, bench)
     args = parser.parse_args(["bench", "grasp", "--quick", "--rankers", "random,pairwise", "--jobs", "2",
                               "--out", str(tmp_path), "--image", "320x240"])
     config = grasp_cli.config_from_args(args)

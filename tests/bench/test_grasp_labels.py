@@ -13,6 +13,7 @@ import plugins.rank_agile.labels as reader
 import plugins.rank_pairwise as rank_pairwise
 import bench.grasp.labels_cli as labels_plugin
 import bench.plugin as bench_plugin
+from pbd.cli_commands import add_plugin_commands
 from pbd.plugins import PluginRegistry, make_manager
 from bench.grasp import labels as grasp_labels
 from bench.grasp.labels import LabelConfig, LabelError, LabelFile, LabelPose, label_poses
@@ -95,8 +96,7 @@ def parser_with(*modules) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pbd")
     commands = parser.add_subparsers(dest="command")
     bench = commands.add_parser("bench").add_subparsers(dest="bench")
-    PluginRegistry(make_manager(list(modules), load_entry_points=False)).hook.pbd_add_commands(
-        commands=commands, bench=bench)
+    add_plugin_commands(PluginRegistry(make_manager(list(modules), load_entry_points=False)).hook, commands, bench)
     return parser
 
 
@@ -109,6 +109,17 @@ def test_label_goes_under_pbd_ranker_whoever_registers_first(modules):
     assert config == LabelConfig(objects=("hammer",), poses=2, per_look=12, perturbed=0, out=config.out)
     if rank_pairwise in modules:
         assert parser_with(*modules).parse_args(["ranker", "train", "--ranker", "agile"]).ranker == "agile"
+
+
+@pytest.mark.parametrize("modules", [(rank_pairwise, bench_plugin), (bench_plugin, rank_pairwise)])
+def test_pbd_ranker_lists_train_stats_then_label(modules):
+    # bench's hook runs last (trylast) whatever the registration order, so label follows pairwise's commands
+    parser = argparse.ArgumentParser(prog="pbd")
+    commands = parser.add_subparsers(dest="command")
+    bench = commands.add_parser("bench").add_subparsers(dest="bench")
+    groups = add_plugin_commands(PluginRegistry(make_manager(list(modules), load_entry_points=False)).hook,
+                                 commands, bench)
+    assert groups["ranker"].names() == ["train", "stats", "label"], groups["ranker"].names()
 
 
 @pytest.mark.sim

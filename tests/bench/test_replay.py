@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pbd.cli_commands import add_plugin_commands
 from pbd.errors import SceneError
 from pbd.interpreter import Interpreter
 from pbd.loader import dump_program, parse_program
@@ -193,7 +194,7 @@ def test_the_command_is_added_through_the_hook():
     parser = argparse.ArgumentParser(prog="pbd")
     commands = parser.add_subparsers(dest="command")
     bench = commands.add_parser("bench").add_subparsers(dest="bench")
-    registry.hook.pbd_add_commands(commands=commands, bench=bench)
+    add_plugin_commands(registry.hook, commands, bench)
     args = parser.parse_args(["bench", "replay", "--quick", "--noise", "--levels", "none,0.05:30:2:1", "--jobs", "2"])
     config = replay_cli.config_from_args(args)
     assert config.trials == 1 and len(config.programs) == 1, "expected --quick to shrink the run"

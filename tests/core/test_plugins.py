@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 import textwrap
 from pathlib import Path
@@ -9,7 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import pbd
+import pbd.plugins
+from pbd import cli_commands, hookspecs
+from pbd.cli_commands import add_plugin_commands
 from pbd.errors import PluginConflict, PluginNotFound
+from pbd.plugin_types import KINDS, PLUGIN_KINDS
 from pbd.plugins import PluginRegistry, make_manager
 from tests.doubles import DoublesPlugin, RankerDouble
 
@@ -81,3 +87,68 @@ def test_a_hook_that_does_not_exist_fails_at_registration():
 
     with pytest.raises(PluginValidationError, match="pbd_segmentors"):
         make_manager([Typo()], load_entry_points=False)
+
+
+def test_hookimpl_is_exported_by_the_package():
+    assert pbd.hookimpl is pbd.plugins.hookimpl, "expected 'from pbd import hookimpl' to be pbd.plugins.hookimpl"
+
+
+def test_every_plugin_kind_has_its_registration_hook_and_the_registry_indexes_them():
+    for kind in PLUGIN_KINDS:
+        assert callable(getattr(hookspecs, kind.hook, None)), f"{kind.name}: no hook spec {kind.hook}"
+        assert kind.description and kind.protocol.__doc__, f"{kind.name}: expected a description and a documented protocol"
+    registry = PluginRegistry(make_manager([DoublesPlugin()], load_entry_points=False))
+    assert [info.kind for info in registry.infos()] == sorted((i.kind for i in registry.infos()),
+                                                              key=[k.name for k in PLUGIN_KINDS].index)
+    for kind in PLUGIN_KINDS:
+        registry.names(kind.name)  # every kind is indexed, empty or not
+    assert set(registry.program_names()) == set(KINDS) == {"segmenter", "sampler", "ranker"}
+
+
+def test_known_plugins_lists_the_kinds_a_program_chooses(monkeypatch):
+    registry = PluginRegistry(make_manager([DoublesPlugin()], load_entry_points=False))
+    monkeypatch.setattr(pbd.plugins, "_default", registry)
+    known = cli_commands.known_plugins()
+    assert list(known) == list(KINDS), f"expected the kinds {KINDS}, got {list(known)}"
+    assert known["sampler"] == ["sampler-double"]
+
+
+class _OldStyleCommands:
+    """Test double: a plugin written before the ``ranker`` and ``segmenter`` arguments existed."""
+
+    @staticmethod
+    @pbd.hookimpl
+    def pbd_add_commands(commands, bench):
+        commands.add_parser("hello", help="say hello").set_defaults(func=lambda args: 0)
+        bench.add_parser("hello-bench").set_defaults(func=lambda args: 0)
+
+
+class _RankerCommand:
+    """Test double: a plugin that only adds ``pbd ranker explain``."""
+
+    @staticmethod
+    @pbd.hookimpl
+    def pbd_add_commands(ranker):
+        ranker.add_parser("explain").set_defaults(func=lambda args: 0)
+
+
+def _parser_with(*plugins):
+    parser = argparse.ArgumentParser(prog="pbd")
+    commands = parser.add_subparsers(dest="command")
+    bench = commands.add_parser("bench").add_subparsers(dest="bench")
+    groups = add_plugin_commands(make_manager(list(plugins), load_entry_points=False).hook, commands, bench)
+    return parser, commands, groups
+
+
+def test_an_old_style_pbd_add_commands_plugin_still_registers_and_works():
+    parser, commands, groups = _parser_with(_OldStyleCommands)
+    assert parser.parse_args(["hello"]).func(None) == 0, "expected 'pbd hello' from the old-style plugin"
+    assert parser.parse_args(["bench", "hello-bench"]).func(None) == 0
+    assert "ranker" not in commands.choices and "segmenter" not in commands.choices, \
+        "expected no empty core groups in 'pbd --help'"
+
+
+def test_plugins_add_to_one_core_group_whoever_comes_first():
+    parser, commands, groups = _parser_with(_OldStyleCommands, _RankerCommand)
+    assert groups["ranker"].names() == ["explain"]
+    assert parser.parse_args(["ranker", "explain"]).ranker_command == "explain"

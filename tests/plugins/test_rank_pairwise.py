@@ -8,10 +8,12 @@ import pytest
 import plugins.rank_pairwise as rank_pairwise
 import pbd.plugins
 from bench.rank import bench as bench_rank
+from pbd.cli_commands import add_plugin_commands
 from pbd.errors import ModelError
-from pbd.plugin_types import RankingContext, SelectionRecord
+from pbd.plugin_types import RankingContext, SelectionLearner, SelectionRecord, TrainableRanker
 from pbd.plugins import PluginRegistry, make_manager
 from pbd.preferences import PreferenceStore
+from plugins.rank_agile import AgileRanker
 from plugins.rank_pairwise import FALLBACK_WARNING, PairwiseRanker
 from plugins.rank_pairwise.model_file import load_model, make_header, model_path, save_model
 from plugins.rank_pairwise.voting import ordered_pairs, pointwise_costs, vote_ranking
@@ -242,7 +244,17 @@ def test_pbd_add_commands_adds_ranker_train_and_stats():
     parser = argparse.ArgumentParser(prog="pbd")
     commands = parser.add_subparsers(dest="command")
     bench = commands.add_parser("bench").add_subparsers(dest="bench")
-    registry().hook.pbd_add_commands(commands=commands, bench=bench)
+    groups = add_plugin_commands(registry().hook, commands, bench)
+    assert groups["ranker"].names() == ["train", "stats"], "expected pairwise to fill the core's 'pbd ranker'"
     args = parser.parse_args(["ranker", "train", "--workspace", "w", "--folds", "0"])
     assert args.ranker == "pairwise" and str(args.workspace) == "w" and args.folds == 0 and callable(args.func)
     assert callable(parser.parse_args(["ranker", "stats"]).func)
+    bare = parser.parse_args(["ranker"])
+    assert bare.func(bare) == 2, "expected a bare 'pbd ranker' to print its help and return 2"
+
+
+def test_the_builtin_learning_rankers_are_trainable_and_learn_from_selections():
+    assert isinstance(PairwiseRanker(), SelectionLearner), "expected pairwise to train from selections"
+    assert isinstance(AgileRanker(), TrainableRanker), "expected agile to be trainable"
+    assert not isinstance(AgileRanker(), SelectionLearner), "agile learns from labels, not selections"
+    assert not isinstance(_UntrainablePlugin.Ranker(), TrainableRanker)

@@ -14,6 +14,8 @@ import pytest
 import plugins.segment_richtsfeld as richtsfeld
 from bench.synthetic import TABLE_TOP_M as Z
 from bench.synthetic import Box, Cylinder, synthetic_tabletop_cloud
+from pbd.cli_commands import add_plugin_commands
+from pbd.cli_groups import core_groups
 from pbd.cloud import PointCloud
 from pbd.errors import DatasetError, ModelError
 from pbd.data.mosd import default_dataset_dir
@@ -225,7 +227,7 @@ def test_default_model_ships_with_provenance():
 def _train_args(*argv: str) -> argparse.Namespace:
     parser = argparse.ArgumentParser()
     commands = parser.add_subparsers()
-    richtsfeld.pbd_add_commands(commands=commands, bench=None)
+    richtsfeld.pbd_add_commands(segmenter=core_groups(commands)["segmenter"])
     return parser.parse_args(["segmenter", "train", *argv])
 
 
@@ -262,6 +264,19 @@ def test_plugin_registers_the_segmenter_and_the_train_command():
     assert seg.name == "richtsfeld" and seg.version
     args = _train_args("--out", "m.joblib")
     assert args.func.__name__ == "run_train"
+
+
+def test_the_train_command_goes_into_the_cores_segmenter_group():
+    parser = argparse.ArgumentParser(prog="pbd")
+    commands = parser.add_subparsers(dest="command")
+    bench = commands.add_parser("bench").add_subparsers(dest="bench")
+    groups = add_plugin_commands(PluginRegistry(make_manager([richtsfeld], load_entry_points=False)).hook,
+                                 commands, bench)
+    assert groups["segmenter"].names() == ["train"], "expected richtsfeld to add 'pbd segmenter train'"
+    assert groups["ranker"].names() == [] and "ranker" not in commands.choices, \
+        "expected no 'pbd ranker' when no plugin adds to it"
+    with pytest.raises(SystemExit):  # a bare 'pbd segmenter' is a usage error, as before
+        parser.parse_args(["segmenter"])
 
 
 # Simulator scenes with touching objects, scored against the simulator's ground-truth mask (what the

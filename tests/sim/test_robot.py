@@ -10,6 +10,7 @@ import pytest
 
 import pbd
 from pbd.errors import SceneError, UnreachableError
+from pbd.plugin_types import GroundTruthRobot, SceneCatalog
 from pbd.plugins import PluginRegistry, make_manager
 from pbd.robot import Robot
 from sim import plugin
@@ -30,6 +31,7 @@ def test_backend_is_registered_by_name():
     registry = PluginRegistry(make_manager([plugin], load_entry_points=False))
     backend = registry.get("backend", "sim")
     assert backend.name == "sim" and backend.version == pbd.__version__
+    assert isinstance(backend, SceneCatalog), "expected the simulator to offer its scenes by name"
     assert "tabletop-box" in backend.scene_names()
 
 
@@ -73,6 +75,7 @@ def test_move_arm_and_make_safe(robot):
 
 
 def test_ground_truth_lists_the_objects(robot):
+    assert isinstance(robot, GroundTruthRobot), "expected the simulated robot to know the ground truth"
     truth = robot.ground_truth()
     assert [o["name"] for o in truth["objects"]] == ["target"]
     assert truth["objects"][0]["bottom_centre_m"][:2] == pytest.approx([0.65, 0.12], abs=0.01)
