@@ -10,7 +10,7 @@ import pbd.plugins
 from bench.rank import bench as bench_rank
 from pbd.cli_commands import add_plugin_commands
 from pbd.errors import ModelError
-from pbd.plugin_types import RankingContext, SelectionLearner, SelectionRecord, TrainableRanker
+from pbd.plugin_types import RankingContext, SelectionLearner, SelectionRecord, TrainableRanker, TrainingReport
 from pbd.plugins import PluginRegistry, make_manager
 from pbd.preferences import PreferenceStore
 from plugins.rank_agile import AgileRanker
@@ -113,6 +113,7 @@ def test_train_then_rank_uses_the_model(tmp_path):
     _fill(PreferenceStore.for_workspace(tmp_path))
     ranker = PairwiseRanker(tmp_path)
     report = ranker.train(folds=3)
+    assert isinstance(report, TrainingReport), "expected a report pbd ranker train can print"
     assert report.rows == 40 * 18 and report.selections == 40 and report.objects == 4
     assert report.cv is not None and report.cv.folds == 3 and report.cv.accuracy > 0.7, report.cv
     assert set(report.cv.per_object) == {f"synthetic-{k}" for k in range(4)}
