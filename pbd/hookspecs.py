@@ -59,7 +59,8 @@ def pbd_grasp_rankers() -> list["GraspRanker"]:
     Called once, when the plugin manager loads. Each ranker's ``rank(context)`` gets a
     :class:`pbd.plugin_types.RankingContext` (the candidates, their five metrics, the object's six
     features) and returns the candidate indices best first, with one score per candidate
-    (higher is better), as a :class:`pbd.plugin_types.Ranking`.
+    (higher is better), as a :class:`pbd.plugin_types.Ranking`. A ranker with a ``train`` method
+    (:class:`pbd.plugin_types.TrainableRanker`) can be retrained with ``pbd ranker train``.
     """
 
 
@@ -79,6 +80,8 @@ def pbd_robot_backends() -> list["RobotBackend"]:
 
     Called once, when the plugin manager loads. A backend's ``open(scene, seed, gui)`` returns a
     context manager yielding a :class:`pbd.robot.Robot`; ``pbd run --backend NAME`` selects one.
+    A backend may list its scenes (:class:`pbd.plugin_types.SceneCatalog`), and its robot may report
+    the scene's ground truth for run records (:class:`pbd.plugin_types.GroundTruthRobot`).
     """
 
 

@@ -21,7 +21,8 @@ if TYPE_CHECKING:
 
 
 class SimBackend:
-    """Opens a simulated Fetch in front of a table scene (pybullet DIRECT, or the GUI)."""
+    """Opens a simulated Fetch in front of a table scene (pybullet DIRECT, or the GUI); a
+    :class:`pbd.plugin_types.SceneCatalog` of the bundled scenes."""
 
     name = "sim"
     version = pbd.__version__

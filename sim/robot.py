@@ -3,7 +3,7 @@
 :class:`SimRobot` wraps a :class:`~sim.world.SimWorld` with its head camera and the arm, gripper and
 IK copy of :mod:`sim.execution`. Poses are in the robot's base frame, which in the simulator is the
 world frame. Besides the protocol it offers :meth:`SimRobot.ground_truth` (every object's true pose,
-for run records) and :meth:`SimRobot.stow`.
+for run records: a :class:`pbd.plugin_types.GroundTruthRobot`) and :meth:`SimRobot.stow`.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from pbd.grasp import Grasp
-from pbd.plugin_types import RankingContext, SelectionRecord
+from pbd.plugin_types import RankingContext, SelectionLearner, SelectionRecord
 from pbd.preferences import PreferenceStore
 from pbd.segment import Segment
 
@@ -76,7 +76,7 @@ def run(ranker_name: str = "pairwise", candidates: int = 200, repeats: int = 20,
     from pbd.plugins import default_registry
 
     ranker = (registry or default_registry()).get("ranker", ranker_name)
-    if not callable(getattr(ranker, "for_workspace", None)) or not callable(getattr(ranker, "train", None)):
+    if not isinstance(ranker, SelectionLearner):
         raise SystemExit(f"ranker {ranker_name!r} cannot be trained in a temporary workspace")
     with tempfile.TemporaryDirectory(prefix="pbd-bench-rank-") as tmp:
         workspace = Path(tmp)
