@@ -15,6 +15,7 @@ from rich.markup import escape
 
 from pbd.errors import OutputError
 from pbd.events import Notice, RunFinished, RunStarted, StepFailed, StepFinished, StepStarted
+from pbd.plugin_types import GroundTruthRobot
 from pbd.signals import interrupts_deferred, sigterm_stops
 
 console = Console(highlight=False, soft_wrap=True)
@@ -76,8 +77,7 @@ def run_once(program_path: Path, args, seed: int | None, out_dir: Path | None, p
     from pbd.run_record import RunRecord
 
     registry = default_registry()
-    known = {kind: registry.names(kind) for kind in ("segmenter", "sampler", "ranker")}
-    program = load_program(program_path, known_plugins=known)
+    program = load_program(program_path, known_plugins=registry.program_names())
     if getattr(args, "strategy", None):
         program = with_strategy(program, args.strategy, str(program_path))
     backend = registry.get("backend", args.backend)
@@ -95,7 +95,7 @@ def run_once(program_path: Path, args, seed: int | None, out_dir: Path | None, p
         finally:
             with interrupts_deferred():  # a second Ctrl-C cannot lose or tear the record
                 record.extra["wall_s"] = round(time.perf_counter() - t0, 3)
-                if hasattr(robot, "ground_truth"):
+                if isinstance(robot, GroundTruthRobot):
                     record.extra["ground_truth"] = robot.ground_truth()
                 if out_dir is not None:
                     write_outputs(record, interpreter, out_dir)

@@ -11,8 +11,8 @@ import contextlib
 from typing import TYPE_CHECKING, Iterator
 
 import pbd
+from pbd import hookimpl
 from pbd.errors import SceneError
-from pbd.plugins import hookimpl
 
 if TYPE_CHECKING:
     from sim.camera import DepthNoise
@@ -21,7 +21,8 @@ if TYPE_CHECKING:
 
 
 class SimBackend:
-    """Opens a simulated Fetch in front of a table scene (pybullet DIRECT, or the GUI)."""
+    """Opens a simulated Fetch in front of a table scene (pybullet DIRECT, or the GUI); a
+    :class:`pbd.plugin_types.SceneCatalog` of the bundled scenes."""
 
     name = "sim"
     version = pbd.__version__
