@@ -8,12 +8,13 @@ import argparse
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from pbd.cli_groups import CommandGroup, core_groups
 from pbd.errors import PbdError, ProgramValidationError
 from pbd.plugin_types import PLUGIN_KINDS
-from pbd.plugins import default_registry
+from pbd.plugins import PluginRegistry, default_registry
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -40,10 +41,15 @@ def _kinds_epilog() -> str:
 
 def add_plugin_commands(hook, commands: argparse._SubParsersAction,
                         bench: argparse._SubParsersAction) -> dict[str, CommandGroup]:
-    """Call ``pbd_add_commands`` on every plugin of ``hook`` (a registry's or a manager's), with the
+    """Call ``pbd_add_commands`` on every plugin of ``hook`` (a registry, or a registry's or a manager's
+    hook; a registry calls each plugin on its own and records one that raises), with the
     ``pbd`` subparsers, the ``pbd bench`` subparsers and the core's groups; returns the groups by name."""
     groups = core_groups(commands)
-    hook.pbd_add_commands(commands=commands, bench=bench, **groups)
+    if isinstance(hook, PluginRegistry):  # one plugin at a time: a raising plugin is recorded, not fatal
+        for _ in hook.call_each("pbd_add_commands", commands=commands, bench=bench, **groups):
+            pass
+    else:
+        hook.pbd_add_commands(commands=commands, bench=bench, **groups)
     return groups
 
 
@@ -75,7 +81,12 @@ def list_plugins(args) -> int:
     table = Table(title="installed pbd plugins")
     for col in ("kind", "name", "version", "from"):
         table.add_column(col)
-    for info in default_registry().infos():
-        table.add_row(info.kind, info.name, info.version, info.source)
+    registry = default_registry()
+    for info in registry.infos():
+        table.add_row(escape(info.kind), escape(info.name), escape(info.version), escape(info.source))
     console.print(table)
-    return 0
+    if registry.failures:
+        console.print(f"[bold red]{len(registry.failures)} plugin(s) failed to load and were left out:[/]")
+        for failure in registry.failures:
+            console.print(f"  [red]✗[/] {escape(failure.message())}")
+    return 1 if registry.failures else 0

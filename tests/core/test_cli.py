@@ -35,7 +35,7 @@ def test_validate_reports_every_error_with_its_location(tmp_path, capsys):
 def test_run_refuses_an_invalid_program_before_opening_the_robot(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("version: 1\nname: bad\nsteps:\n  - id: pick\n    action: select-grasp\n    grasps: nowhere\n")
-    assert main(["run", str(bad)]) == 1
+    assert main(["run", str(bad)]) == 2, "expected exit 2 for an invalid program, as the user guide says"
     err = capsys.readouterr().err
     assert "nowhere" in err and "bad.yaml:6" in err, err
 
