@@ -25,18 +25,24 @@ def _choices(choices: Sequence[str]) -> str:
 
 
 @dataclass
-class ProgramError(PbdError):
-    """One problem in a program file, with where it is and what would be valid."""
+class LocatedError(PbdError):
+    """One problem at a place in a YAML file a user wrote (a program, a scene, an object set): the file,
+    the 1-based line and column when known, the bad value and what would be valid.
+
+    The message reads ``file:line:column: problem (got value); valid choices: a, b``; without a line it
+    starts with the file alone. :mod:`pbd.schema_errors` builds these from pydantic's errors.
+    """
 
     problem: str
-    file: str = "<program>"
+    file: str = "<file>"
     line: int | None = None
     """1-based line of the offending node, when known."""
     column: int | None = None
     """1-based column of the offending node, when known."""
-    step_id: str | None = None
     value: Any = None
-    choices: Sequence[str] = ()
+    """The offending value as written (None: not shown)."""
+    choices: Sequence[Any] = ()
+    """What would be valid there, when the choices are few enough to list."""
 
     def location(self) -> str:
         if self.line is None:
@@ -44,15 +50,43 @@ class ProgramError(PbdError):
         return f"{self.file}:{self.line}:{self.column or 1}"
 
     def message(self) -> str:
-        parts = [f"{self.location()}: "]
-        if self.step_id:
-            parts.append(f"step {self.step_id!r}: ")
-        parts.append(self.problem)
-        if self.value is not None:
-            parts.append(f" (got {self.value!r})")
-        if self.choices:
-            parts.append(f"; valid choices: {_choices(self.choices)}")
-        return "".join(parts)
+        return f"{self.location()}: {self.problem}{self._tail()}"
+
+    def _tail(self) -> str:
+        """The value and the choices, as they follow the problem."""
+        text = f" (got {self.value!r})" if self.value is not None else ""
+        return text + (f"; valid choices: {_choices(self.choices)}" if self.choices else "")
+
+    def relocated(self, cls: "type[LocatedError]") -> "LocatedError":
+        """The same problem at the same place as a ``cls`` (e.g. a YAML syntax error of a scene file)."""
+        return cls.located(self.problem, self.file, self.line, self.column, value=self.value, choices=self.choices)
+
+    @classmethod
+    def located(cls, problem: str, file: str, line: int | None = None, column: int | None = None,
+                **fields: Any) -> "LocatedError":
+        """A ``cls`` for ``problem`` at ``file:line:column`` (subclasses with their own constructor
+        order, like :class:`SceneError`, override this)."""
+        return cls(problem, file=file, line=line, column=column, **fields)
+
+
+@dataclass
+class ProgramError(LocatedError):
+    """One problem in a program file, with where it is, the step it is in and what would be valid."""
+
+    file: str = "<program>"
+    step_id: str | None = None
+    """Id of the step the problem is in, when it has a usable one."""
+
+    def message(self) -> str:
+        step = f"step {self.step_id!r}: " if self.step_id else ""
+        return f"{self.location()}: {step}{self.problem}{self._tail()}"
+
+
+@dataclass
+class ObjectSetError(LocatedError):
+    """A problem in an object-set file (the grasp experiment's objects): where, the bad value, the choices."""
+
+    file: str = "<object set>"
 
 
 @dataclass
@@ -185,17 +219,99 @@ class MotionError(RobotError):
         return f"{self.what}: {self.detail}"
 
 
-@dataclass
-class SceneError(PbdError):
-    """A scene description that is missing or invalid."""
+@dataclass(init=False)
+class SceneError(LocatedError):
+    """A scene that is missing or invalid, or a world that cannot hold what a scene asks for.
 
-    scene: str
-    detail: str
-    choices: Sequence[str] = ()
+    Raised as ``SceneError(scene, problem, choices=...)`` for a scene (or an object in the world) as a
+    whole: the message starts ``scene 'NAME':``. A problem at a place in a scene file also has a line
+    and column, and then reads like a program error, ``file:line:column: problem``.
+    """
+
+    def __init__(self, scene: str, problem: str, choices: Sequence[Any] = (), *, line: int | None = None,
+                 column: int | None = None, value: Any = None):
+        super().__init__(problem, file=scene, line=line, column=column, value=value, choices=choices)
+
+    @classmethod
+    def located(cls, problem: str, file: str, line: int | None = None, column: int | None = None,
+                **fields: Any) -> "SceneError":
+        return cls(file, problem, line=line, column=column, **fields)
+
+    @property
+    def scene(self) -> str:
+        """The scene's name or file (or the world object) the problem is about."""
+        return self.file
 
     def message(self) -> str:
-        msg = f"scene {self.scene!r}: {self.detail}"
+        if self.line is not None:
+            return super().message()
+        got = f" (got {self.value!r})" if self.value is not None else ""
+        msg = f"scene {self.file!r}: {self.problem}{got}"
         return msg + (f"; available: {_choices(self.choices)}" if self.choices else "")
+
+
+@dataclass
+class DisplayUnavailable(RobotError):
+    """A window (the simulator's GUI) was asked for where there is no display."""
+
+    what: str = "the pybullet GUI"
+    """What needed the display."""
+    variable: str = "DISPLAY"
+    """The environment variable that names the display."""
+    remedy: str = "run without --gui for DIRECT mode"
+
+    def message(self) -> str:
+        return f"{self.what} needs a display ({self.variable} is not set); {self.remedy}"
+
+
+@dataclass
+class BenchError(PbdError):
+    """A benchmark or experiment that cannot run as asked: a bad option, an output folder holding
+    results made with other settings, a program file that is missing or changed."""
+
+    detail: str
+    bench: str | None = None
+    """Which benchmark ('replay'); when set the message starts ``replay bench:``."""
+
+    def message(self) -> str:
+        return f"{self.bench} bench: {self.detail}" if self.bench else self.detail
+
+
+@dataclass
+class ReplayBenchError(BenchError):
+    """A replay benchmark (``pbd bench replay``) that cannot run as asked; the message starts ``replay bench:``."""
+
+    bench: str | None = "replay"
+
+
+@dataclass
+class LabelError(BenchError):
+    """A grasp-labelling run that cannot go as asked: a bad option or object name, or a label file of
+    another format or made with other settings."""
+
+
+@dataclass
+class DemonstrationFailed(PbdError):
+    """A scripted demonstration found no way to carry a program through on its base scene."""
+
+    program: str
+    """The program's name or file."""
+    detail: str
+
+    def message(self) -> str:
+        return f"demonstrating {self.program}: {self.detail}"
+
+
+@dataclass(frozen=True)
+class LibraryError(PbdError):
+    """A program-library operation the user asked for that cannot be done (a bad name, a file that exists)."""
+
+    what: str
+    """The operation and its subject ("rename mug.yaml", "name 'a b'")."""
+    detail: str
+
+    def message(self) -> str:
+        return f"{self.what}: {self.detail}"
 
 
 class RunStopped(PbdError):

@@ -16,7 +16,7 @@ from typing import Iterator, Mapping, Sequence
 import numpy as np
 import pybullet as p
 
-from pbd.errors import RobotError, SceneError
+from pbd.errors import DisplayUnavailable, RobotError, SceneError
 from sim import catalog
 from sim.fetch_model import (
     ARM_JOINTS,
@@ -37,13 +37,6 @@ TORSO_HEIGHT_M = 0.30
 TABLE_LABEL = 1
 """Segmentation label of the table (mOSD: 1-9 are the support)."""
 TIME_STEP_S = 1.0 / 240.0
-
-
-class DisplayUnavailable(RobotError):
-    """The pybullet GUI was asked for where there is no display."""
-
-    def message(self) -> str:
-        return "the pybullet GUI needs a display (DISPLAY is not set); run without --gui for DIRECT mode"
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from pbd.errors import PbdError
+from pbd.errors import BenchError
 from pbd.plugin_types import SelectionRecord
 from pbd.preferences import PreferenceStore
 from bench.grasp.trial import RigSettings, TrialRig, make_registry, stable_seed, trial_poses, training_poses
@@ -48,13 +48,6 @@ TRAINING_FIELDS = ("object", "selection", "x_m", "y_m", "yaw_deg", "candidates",
                    "seed")
 Progress = Callable[[str, int, int], None]
 """``progress(phase, done, total)``."""
-
-
-class BenchError(PbdError):
-    """A grasp benchmark that cannot run as asked."""
-
-    def __init__(self, detail: str):
-        super().__init__(detail)
 
 
 @dataclass(frozen=True)

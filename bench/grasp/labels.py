@@ -56,7 +56,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from pbd.errors import PbdError
+from pbd.errors import LabelError
 from pbd.grasp import Grasp
 from pbd.preferences import workspace_dir
 
@@ -74,13 +74,6 @@ PERTURB_HAND_AXIS_M = 0.02
 PERTURB_TURN_DEG = 45.0
 
 Progress = Callable[[str, int, int], None]
-
-
-class LabelError(PbdError):
-    """A labelling run that cannot go as asked."""
-
-    def __init__(self, detail: str):
-        super().__init__(detail)
 
 
 @dataclass(frozen=True)

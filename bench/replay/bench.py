@@ -35,7 +35,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from pbd.errors import LandmarkNotFound, PbdError, UnreachableError
+from pbd.errors import LandmarkNotFound, PbdError, ReplayBenchError, UnreachableError
 from bench.replay.demo import Seen, Watcher, demonstrate, file_sha, frame_error, open_world, registry
 from sim.scene import PerturbLevel
 
@@ -61,17 +61,6 @@ TRIAL_FIELDS = (
 )
 Progress = Callable[[str, int, int], None]
 """``progress(phase, done, total)``."""
-
-
-class ReplayBenchError(PbdError):
-    """A replay benchmark that cannot run as asked (bad option, changed settings in OUT, failed demonstration)."""
-
-    def __init__(self, detail: str):
-        super().__init__(detail)
-        self.detail = detail
-
-    def message(self) -> str:
-        return f"replay bench: {self.detail}"
 
 
 @dataclass(frozen=True)
@@ -108,9 +97,9 @@ def parse_level(text: str) -> PerturbLevel:
         apart = int(parts[2]) if len(parts) > 2 else 0
         touching = int(parts[3]) if len(parts) > 3 else 0
         return PerturbLevel(name=text, displacement_m=d, turn_deg=turn, distractors=apart, touching=touching)
-    except ValueError:
+    except ValueError as exc:
         raise ReplayBenchError(f"unknown level {text!r}: use one of {', '.join(LEVELS)} or "
-                               "D_M:TURN_DEG[:APART[:TOUCHING]], e.g. 0.05:30:2:1") from None
+                               "D_M:TURN_DEG[:APART[:TOUCHING]], e.g. 0.05:30:2:1") from exc
 
 
 def quick(config: ReplayConfig) -> ReplayConfig:

@@ -23,21 +23,10 @@ from typing import Iterator
 
 import numpy as np
 
-from pbd.errors import PbdError, UnreachableError
+from pbd.errors import DemonstrationFailed, PbdError, UnreachableError
 
 DEMONSTRATION_TRIES = 8
 """Candidates the scripted demonstrator executes in vain per select-grasp step before giving up."""
-
-
-class DemonstrationFailed(PbdError):
-    """The scripted demonstrator found no candidate that carries the program through on its base scene."""
-
-    def __init__(self, program: str, detail: str):
-        super().__init__()
-        self.program, self.detail = program, detail
-
-    def message(self) -> str:
-        return f"demonstrating {self.program}: {self.detail}"
 
 
 def file_sha(path: Path) -> str:
@@ -225,7 +214,7 @@ class _Attempt:
             except PbdError as exc:
                 self.log.append(f"{step.id}: {exc}")
                 if last_select is None:  # nothing to choose differently: the program cannot run here
-                    raise DemonstrationFailed(self.program.name, f"step {step.id!r} failed on the base scene: {exc}")
+                    raise DemonstrationFailed(self.program.name, f"step {step.id!r} failed on the base scene: {exc}") from exc
                 self.first_untried[last_select] = self.chosen.pop(last_select)["choice"] + 1
                 return last_select
             watcher(StepFinished(0, step.id, step.action, 0.0, summary, details))

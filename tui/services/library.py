@@ -14,20 +14,9 @@ from pathlib import Path
 import yaml
 
 from pbd.atomic import atomic_write_text
-from pbd.errors import PbdError
+from pbd.errors import LibraryError
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-
-
-@dataclass(frozen=True)
-class LibraryError(PbdError):
-    """A library operation the user asked for that cannot be done (bad name, file exists)."""
-
-    what: str
-    detail: str
-
-    def message(self) -> str:
-        return f"{self.what}: {self.detail}"
 
 
 @dataclass(frozen=True)
