@@ -43,6 +43,8 @@ class LocatedError(PbdError):
     """The offending value as written (None: not shown)."""
     choices: Sequence[Any] = ()
     """What would be valid there, when the choices are few enough to list."""
+    more: int = 0
+    """How many other problems the file has, for files reported one problem at a time (scenes, object sets)."""
 
     def location(self) -> str:
         if self.line is None:
@@ -55,7 +57,8 @@ class LocatedError(PbdError):
     def _tail(self) -> str:
         """The value and the choices, as they follow the problem."""
         text = f" (got {self.value!r})" if self.value is not None else ""
-        return text + (f"; valid choices: {_choices(self.choices)}" if self.choices else "")
+        text += f"; valid choices: {_choices(self.choices)}" if self.choices else ""
+        return text + (f" (and {self.more} more)" if self.more else "")
 
     def relocated(self, cls: "type[LocatedError]") -> "LocatedError":
         """The same problem at the same place as a ``cls`` (e.g. a YAML syntax error of a scene file)."""
@@ -247,7 +250,8 @@ class SceneError(LocatedError):
             return super().message()
         got = f" (got {self.value!r})" if self.value is not None else ""
         msg = f"scene {self.file!r}: {self.problem}{got}"
-        return msg + (f"; available: {_choices(self.choices)}" if self.choices else "")
+        msg += f"; available: {_choices(self.choices)}" if self.choices else ""
+        return msg + (f" (and {self.more} more)" if self.more else "")
 
 
 @dataclass

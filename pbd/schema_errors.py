@@ -1,4 +1,9 @@
-"""Pydantic's validation errors turned into :class:`pbd.errors.ProgramError` values a user can act on.
+"""Pydantic's validation errors turned into located errors a user can act on: ``file:line:column``,
+the bad value and the valid choices, for every YAML file a user writes (programs, scenes, object sets).
+
+A :class:`Document` says what kind of file is being read: its top-level model, what to call it and the
+:class:`pbd.errors.LocatedError` subclass to build (programs: :data:`PROGRAM`, whose errors also name
+the step). The positions come from :func:`pbd.source_map.read_yaml`.
 
 A pydantic error has a ``loc``: field names and list indices, but also tags that are not in the
 file: the discriminated union's tag for a step (``('steps', 3, 'place', ...)``) and a label per
@@ -17,7 +22,7 @@ from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 from pydantic import BaseModel, ValidationError
 
-from pbd.errors import ProgramError
+from pbd.errors import LocatedError, ProgramError
 from pbd.program import ACTIONS, PROGRAM_VERSION, Program
 from pbd.source_map import Path, SourceMap
 
@@ -36,6 +41,24 @@ _BOUNDS = {"greater_than": ("gt", "greater than"), "greater_than_equal": ("ge", 
            "less_than": ("lt", "less than"), "less_than_equal": ("le", "at most")}  # fmt: skip
 
 
+@dataclass(frozen=True)
+class Document:
+    """What :func:`translate` needs to know about one kind of YAML file."""
+
+    model: type[BaseModel]
+    """The model of the whole file."""
+    name: str
+    """What the file is called in messages ('program': "unknown key in the program")."""
+    error: type[LocatedError]
+    """The error class built for each problem."""
+    steps: bool = False
+    """The file has a program's ``steps``: errors name the step id and paths are shown relative to it."""
+
+
+PROGRAM = Document(Program, "program", ProgramError, steps=True)
+"""A task program (:mod:`pbd.loader`)."""
+
+
 @dataclass
 class _Where:
     path: Path
@@ -47,12 +70,14 @@ class _Where:
     """True when several union members' errors were folded into one at ``path``."""
 
 
-def translate(exc: ValidationError, data: Any, positions: SourceMap) -> list[ProgramError]:
-    """One ProgramError per distinct problem in ``exc`` (raised validating ``data`` as a Program)."""
-    out: list[ProgramError] = []
+def translate(exc: ValidationError, data: Any, positions: SourceMap,
+              document: Document = PROGRAM) -> list[LocatedError]:
+    """One ``document.error`` per distinct problem in ``exc`` (raised validating ``data`` as
+    ``document.model``); a misspelt key comes before the 'missing' it causes."""
+    out: list[LocatedError] = []
     seen: set[tuple] = set()
-    for err in exc.errors():
-        problem = _one(err, data, positions)
+    for err in sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden"):
+        problem = _one(err, data, positions, document)
         if problem is None:
             continue
         key = (problem.line, problem.column, problem.problem)
@@ -60,6 +85,14 @@ def translate(exc: ValidationError, data: Any, positions: SourceMap) -> list[Pro
             seen.add(key)
             out.append(problem)
     return out
+
+
+def first_error(errors: list[LocatedError]) -> LocatedError:
+    """The one error to raise for a file checked one problem at a time (scenes, object sets): the first
+    of ``errors`` (see :func:`translate`), counting the others in its ``more``."""
+    first = errors[0]
+    first.more = len(errors) - 1
+    return first
 
 
 def step_id_at(data: Any, path: Path) -> str | None:
@@ -71,51 +104,58 @@ def step_id_at(data: Any, path: Path) -> str | None:
     return step_id if isinstance(step_id, str) and step_id else None
 
 
-def version_error(positions: SourceMap, data: dict) -> ProgramError:
+def version_error(positions: SourceMap, data: dict, document: Document = PROGRAM) -> LocatedError:
     """The error for a ``version`` other than the one this software reads."""
-    problem = f"unsupported program version; this software reads version {PROGRAM_VERSION}"
-    return positions.error(("version",), problem, value=data.get("version"), choices=[PROGRAM_VERSION])
+    versions = _literals(document.model.model_fields["version"].annotation) or [PROGRAM_VERSION]
+    problem = f"unsupported {document.name} version; this software reads version {versions[-1]}"
+    return positions.error(("version",), problem, error=document.error, value=data.get("version"),
+                           choices=versions)
 
 
-def _one(err: dict, data: Any, positions: SourceMap) -> ProgramError | None:
+def _one(err: dict, data: Any, positions: SourceMap, document: Document) -> LocatedError | None:
     kind, loc = err["type"], tuple(err["loc"])
 
-    def at(path: Path, problem: str, where: str = "value", **fields: Any) -> ProgramError:
-        return positions.error(path, problem, at=where, step_id=step_id_at(data, path), **fields)
+    def at(path: Path, problem: str, where: str = "value", **fields: Any) -> LocatedError:
+        if document.steps:
+            fields["step_id"] = step_id_at(data, path)
+        return positions.error(path, problem, at=where, error=document.error, **fields)
 
     if kind in ("union_tag_invalid", "union_tag_not_found"):  # a step's action
         step = _get(data, loc)
         if isinstance(step, dict) and "action" in step:
             return at(loc + ("action",), "unknown action", value=step["action"], choices=ACTIONS)
         return at(loc, "missing required key 'action' in a step", choices=ACTIONS)
-    where = _resolve(loc, data)
+    where = _resolve(loc, data, document.model)
     if where is None:
         return None
-    path, name = where.path, _display(where.path)
+    path, name = where.path, _display(where.path, document)
     value = _shown(_get(data, path, err.get("input")))
     if where.folded:
         expected = describe(where.annotation)
         return at(path, f"{name} should be {expected}", value=value, choices=_literals(where.annotation))
     if kind == "extra_forbidden":
-        return at(path, f"unknown key in {_noun(where.model, path[:-1], data)}", "key", value=path[-1],
-                  choices=where.model.schema_key_order() if where.model else ())  # fmt: skip
+        return at(path, f"unknown key in {_noun(where.model, path[:-1], data, document)}", "key", value=path[-1],
+                  choices=_key_names(where.model))  # fmt: skip
     if kind == "missing" and isinstance(path[-1], int):  # a tuple with too few items
-        outer = _resolve(loc[:-1], data)
-        return at(outer.path, f"{_display(outer.path)} should be {describe(outer.annotation)}",
+        outer = _resolve(loc[:-1], data, document.model)
+        return at(outer.path, f"{_display(outer.path, document)} should be {describe(outer.annotation)}",
                   value=_shown(_get(data, outer.path)))  # fmt: skip
     if kind == "missing":
-        return at(path[:-1], f"missing required key {path[-1]!r} in {_noun(where.model, path[:-1], data)}")
-    if path == ("version",):
-        return version_error(positions, data)
+        return at(path[:-1], f"missing required key {path[-1]!r} in {_noun(where.model, path[:-1], data, document)}")
+    if path == ("version",) and "version" in document.model.model_fields:
+        return version_error(positions, data, document)
     if kind == "literal_error":
         return at(path, f"unknown value for {name}", value=value, choices=_literals(where.annotation))
-    if kind == "too_short" and path == ("steps",):
+    if kind == "too_short" and path == ("steps",) and document.steps:
         return at(path, "'steps' needs at least one step", value=value)
+    if kind == "too_short" and get_origin(_unwrap(where.annotation)) is list:
+        least = err.get("ctx", {}).get("min_length")
+        return at(path, f"{name} needs at least {least} item{'s' if least != 1 else ''}", value=value)
     if kind == "string_too_short":
         return at(path, f"{name} must not be empty", value=value)
     if kind == "string_pattern_mismatch" and path[-1] == "id":
         return at(path, "a step id may contain only letters, digits, '-', '_' and '.'", value=value)
-    if kind in _TYPE_ERRORS and len(path) == 2 and path[0] == "steps":
+    if kind in _TYPE_ERRORS and len(path) == 2 and path[0] == "steps" and document.steps:
         return at(path, "a step must be a mapping with 'id' and 'action'", value=value)
     if kind in _TYPE_ERRORS:
         return at(path, f"{name} should be {describe(where.annotation)}", value=value)
@@ -126,10 +166,10 @@ def _one(err: dict, data: Any, positions: SourceMap) -> ProgramError | None:
     return at(path, f"{name}: {msg[:1].lower()}{msg[1:]}", value=value)
 
 
-def _resolve(loc: tuple, data: Any) -> _Where | None:
-    """Walk ``loc`` through the schema and ``data``; None when the error belongs to a union member
-    that does not fit the value (another member's errors say what is wrong)."""
-    annotation: Any = Program
+def _resolve(loc: tuple, data: Any, root: type[BaseModel]) -> _Where | None:
+    """Walk ``loc`` through the schema (from ``root``) and ``data``; None when the error belongs to a
+    union member that does not fit the value (another member's errors say what is wrong)."""
+    annotation: Any = root
     path: Path = ()
     model = None
     for element in loc:
@@ -145,7 +185,7 @@ def _resolve(loc: tuple, data: Any) -> _Where | None:
         elif origin in (list, tuple):
             args = get_args(annotation)
             path += (element,)
-            if origin is list:
+            if origin is list or _variadic(args):
                 annotation = args[0]
             else:
                 annotation = args[element] if isinstance(element, int) and element < len(args) else None
@@ -175,6 +215,11 @@ def _unwrap(annotation: Any) -> Any:
     return annotation
 
 
+def _variadic(args: tuple) -> bool:
+    """True for the arguments of ``tuple[X, ...]``."""
+    return len(args) == 2 and args[1] is Ellipsis
+
+
 def _is_tagged(annotation: Any) -> bool:
     return get_origin(annotation) is Annotated and any(
         getattr(meta, "discriminator", None) for meta in get_args(annotation)[1:]
@@ -193,7 +238,7 @@ def describe(annotation: Any) -> str:
     if origin is tuple:
         args = get_args(annotation)
         item = _PLURAL.get(args[0], "items") if args else "items"
-        return f"a list of {len(args)} {item}"
+        return f"a list of {item}" if _variadic(args) else f"a list of {len(args)} {item}"
     if _is_tagged(annotation):
         return "a step (a mapping with id and action)"
     if origin is list:
@@ -229,19 +274,27 @@ def _literals(annotation: Any) -> list:
     return []
 
 
-def _noun(model: type[BaseModel] | None, container: Path, data: Any) -> str:
-    if len(container) == 2 and container[0] == "steps":
+def _key_names(model: type[BaseModel] | None) -> list[str]:
+    """The keys a mapping of ``model`` may have, in the order the docs list them."""
+    if model is None:
+        return []
+    order = getattr(model, "schema_key_order", None)
+    return order() if order else list(model.model_fields)
+
+
+def _noun(model: type[BaseModel] | None, container: Path, data: Any, document: Document) -> str:
+    if document.steps and len(container) == 2 and container[0] == "steps":
         action = _get(data, container + ("action",))
         return f"a {action} step" if isinstance(action, str) and action in ACTIONS else "a step"
     if not container:
-        return "the program"
+        return f"the {document.name}"
     suffix = " (a landmark)" if model is not None and model.__name__ == "Landmark" else ""
-    return f"{_display(container)}{suffix}"
+    return f"{_display(container, document)}{suffix}"
 
 
-def _display(path: Path) -> str:
-    """A path as the user would name it, relative to its step: 'object.dimensions_m[1]'."""
-    rest = path[2:] if len(path) >= 2 and path[0] == "steps" else path
+def _display(path: Path, document: Document) -> str:
+    """A path as the user would name it, in a program relative to its step: 'object.dimensions_m[1]'."""
+    rest = path[2:] if document.steps and len(path) >= 2 and path[0] == "steps" else path
     text = ""
     for element in rest:
         text += f"[{element}]" if isinstance(element, int) else (f".{element}" if text else str(element))

@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from pbd.errors import ProgramError
+from pbd.errors import LocatedError, ProgramError
 
 Path = tuple[str | int, ...]
 Position = tuple[int, int]
@@ -47,11 +47,13 @@ class SourceMap:
         """Position of the key of the entry at ``path``; the value's position when it has no key."""
         return self.keys.get(tuple(path)) or self.value(path)
 
-    def error(self, path: Path, problem: str, *, at: str = "value", **fields: Any) -> ProgramError:
-        """A ProgramError located at the value (``at='value'``) or key (``at='key'``) of ``path``."""
+    def error(self, path: Path, problem: str, *, at: str = "value", error: type[LocatedError] = ProgramError,
+              **fields: Any) -> LocatedError:
+        """An ``error`` (a ProgramError unless told) located at the value (``at='value'``) or key
+        (``at='key'``) of ``path``."""
         position = self.key(path) if at == "key" else self.value(path)
         line, column = position if position else (None, None)
-        return ProgramError(problem, file=self.file, line=line, column=column, **fields)
+        return error.located(problem, self.file, line, column, **fields)
 
     def for_steps(self, indices: list[int]) -> "SourceMap":
         """This map with step ``i`` renumbered to ``indices.index(i)`` (for a program missing some steps)."""

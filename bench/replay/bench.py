@@ -35,7 +35,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from pbd.errors import LandmarkNotFound, PbdError, ReplayBenchError, UnreachableError
+from pbd.errors import LandmarkNotFound, ReplayBenchError, UnreachableError
 from bench.replay.demo import Seen, Watcher, demonstrate, file_sha, frame_error, open_world, registry
 from sim.scene import PerturbLevel
 
