@@ -58,7 +58,10 @@ class LocatedError(PbdError):
         """The value and the choices, as they follow the problem."""
         text = f" (got {self.value!r})" if self.value is not None else ""
         text += f"; valid choices: {_choices(self.choices)}" if self.choices else ""
-        return text + (f" (and {self.more} more)" if self.more else "")
+        return text + self._more()
+
+    def _more(self) -> str:
+        return f"; and {self.more} more problem{'s' if self.more != 1 else ''}" if self.more else ""
 
     def relocated(self, cls: "type[LocatedError]") -> "LocatedError":
         """The same problem at the same place as a ``cls`` (e.g. a YAML syntax error of a scene file)."""
@@ -251,7 +254,7 @@ class SceneError(LocatedError):
         got = f" (got {self.value!r})" if self.value is not None else ""
         msg = f"scene {self.file!r}: {self.problem}{got}"
         msg += f"; available: {_choices(self.choices)}" if self.choices else ""
-        return msg + (f" (and {self.more} more)" if self.more else "")
+        return msg + self._more()
 
 
 @dataclass

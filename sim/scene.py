@@ -16,10 +16,11 @@ from pathlib import Path
 from typing import Callable, Literal
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from pbd.errors import SceneError
+from pbd.schema_errors import Document, first_error, translate
+from pbd.source_map import SourceMap, is_empty, read_yaml
 from sim import catalog
 from sim.ground_truth import ObjectPose, ground_truth_pose, scene_summary
 from sim.world import SimWorld
@@ -186,8 +187,13 @@ def scene_names() -> list[str]:
     return sorted(p.stem for p in scenes_dir().glob("*.yaml"))
 
 
+SCENE_FILE = Document(Scene, "scene", SceneError)
+"""A scene file, for :func:`pbd.schema_errors.translate`."""
+
+
 def load_scene(name_or_path: "str | Path") -> Scene:
-    """A bundled scene by name, or a scene file by path; SceneError if missing or invalid."""
+    """A bundled scene by name, or a scene file by path; SceneError if missing or invalid, with the
+    file, line and column of the problem."""
     text_name = str(name_or_path)
     path = Path(text_name)
     if not (path.suffix in (".yaml", ".yml") or path.exists()):
@@ -196,59 +202,48 @@ def load_scene(name_or_path: "str | Path") -> Scene:
             raise SceneError(text_name, "no such scene", choices=scene_names())
     elif not path.exists():
         raise SceneError(text_name, "scene file not found")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise SceneError(text_name, f"not valid YAML: {exc}") from None
-    return parse_scene(data, text_name)
+    data, positions, problems = read_yaml(path.read_text(), text_name)
+    if problems:
+        raise first_error([err.relocated(SceneError) for _, err in problems])
+    return parse_scene(None if is_empty(data) else data, text_name, positions)
 
 
-def parse_scene(data: object, source: str = "<scene>") -> Scene:
-    """Validate a scene from plain data; SceneError naming the bad field and the valid choices."""
+def parse_scene(data: object, source: str = "<scene>", positions: SourceMap | None = None) -> Scene:
+    """Validate a scene from plain data; SceneError naming the bad field, the value and the valid choices,
+    at its line and column when ``positions`` (from :func:`pbd.source_map.read_yaml`) are given."""
+    positions = positions or SourceMap(source)
     if not isinstance(data, dict):
         raise SceneError(source, "a scene file must be a mapping with at least 'name'")
     try:
         scene = Scene.model_validate(data)
     except ValidationError as exc:
-        raise _scene_error(source, exc) from None
-    _check(scene, source)
+        raise first_error(translate(exc, data, positions, SCENE_FILE)) from exc
+    _check(scene, positions)
     return scene
 
 
-def _scene_error(source: str, exc: ValidationError) -> SceneError:
-    # a misspelt key shows up as "extra" plus "missing": report the misspelling, with the valid keys
-    err = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")[0]
-    where = ".".join(str(v) for v in err["loc"])
-    choices: list[str] = []
-    if err["type"] == "extra_forbidden":
-        model: type[BaseModel] = Scene
-        for part in err["loc"][:-1]:
-            if isinstance(part, int):
-                continue
-            ann = model.model_fields[part].annotation
-            inner = getattr(ann, "__args__", (ann,))[0]
-            if isinstance(inner, type) and issubclass(inner, BaseModel):
-                model = inner
-        choices = list(model.model_fields)
-    more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
-    return SceneError(source, f"{where}: {err['msg']}{more}", choices=choices)
+def _check(scene: Scene, positions: SourceMap) -> None:
+    """What the schema cannot say: object names used once, object and distractor kinds that exist."""
 
+    def error(path: tuple, problem: str, **fields) -> SceneError:
+        return positions.error(path, problem, error=SceneError, **fields)
 
-def _check(scene: Scene, source: str) -> None:
     names = set()
-    for obj in scene.objects:
+    for i, obj in enumerate(scene.objects):
         if obj.name in names:
-            raise SceneError(source, f"object name {obj.name!r} is used twice")
+            raise error(("objects", i, "name"), f"object name {obj.name!r} is used twice")
         names.add(obj.name)
         if obj.kind not in object_kind_names():
-            raise SceneError(source, f"object {obj.name!r}: unknown kind {obj.kind!r}", choices=object_kind_names())
+            raise error(("objects", i, "kind"), f"object {obj.name!r}: unknown kind {obj.kind!r}",
+                        choices=object_kind_names())
         try:
             obj.resolved_kind()
         except SceneError as exc:
-            raise SceneError(source, f"object {obj.name!r}: {exc.detail}") from None
-    for kind in scene.perturbation.distractor_kinds:
+            raise error(("objects", i), f"object {obj.name!r}: {exc.problem}") from exc
+    for i, kind in enumerate(scene.perturbation.distractor_kinds):
         if kind not in object_kind_names():
-            raise SceneError(source, f"perturbation: unknown distractor kind {kind!r}", choices=object_kind_names())
+            raise error(("perturbation", "distractor_kinds", i), f"perturbation: unknown distractor kind {kind!r}",
+                        choices=object_kind_names())
 
 
 DISTRACTOR_COLOURS: tuple[tuple[float, float, float], ...] = (

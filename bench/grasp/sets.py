@@ -27,15 +27,12 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from pbd.errors import ProgramError
+from pbd.errors import ObjectSetError
+from pbd.schema_errors import Document, first_error, translate
 from pbd.source_map import SourceMap, is_empty, read_yaml
 from sim import catalog
 from sim.catalog import ObjectKind
 from sim.objects import OBJECTS, ROLES, object_names
-
-
-class ObjectSetError(ProgramError):
-    """A problem in an object-set file: where it is, the bad value and what would be valid."""
 
 
 class _Model(BaseModel):
@@ -70,6 +67,10 @@ class ObjectSet(_Model):
         if isinstance(value, list):
             return [{"name": v} if isinstance(v, str) else v for v in value]
         return value
+
+
+OBJECT_SET_FILE = Document(ObjectSet, "object set", ObjectSetError)
+"""An object-set file, for :func:`pbd.schema_errors.translate`."""
 
 
 @dataclass(frozen=True)
@@ -114,14 +115,13 @@ def parse_object_set(text: str, file: str = "<object set>") -> tuple[ObjectSet, 
     """Validate an object set from YAML text; ObjectSetError naming the line, the value and the choices."""
     data, positions, problems = read_yaml(text, file)
     if problems:
-        _, first = problems[0]
-        raise ObjectSetError(first.problem, first.file, first.line, first.column, value=first.value)
+        raise first_error([err.relocated(ObjectSetError) for _, err in problems])
     if is_empty(data) or not isinstance(data, dict):
         raise ObjectSetError("an object set is a mapping with at least 'name' and 'objects'", file)
     try:
         object_set = ObjectSet.model_validate(data)
     except ValidationError as exc:
-        raise _translate(exc, data, positions) from None
+        raise first_error(translate(exc, data, positions, OBJECT_SET_FILE)) from exc
     return object_set, resolve(object_set, positions)
 
 
@@ -148,24 +148,4 @@ def load_object_set(name_or_path: "str | Path") -> tuple[ObjectSet, list[Member]
 
 
 def _error(positions: SourceMap, path, problem: str, value=None, choices=()) -> ObjectSetError:
-    line, column = positions.value(path) or (None, None)
-    return ObjectSetError(problem, positions.file, line, column, value=value, choices=list(choices))
-
-
-def _translate(exc: ValidationError, data: dict, positions: SourceMap) -> ObjectSetError:
-    """The most useful of pydantic's errors (a misspelt key before the 'missing' it causes) as an ObjectSetError."""
-    errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
-    err = errors[0]
-    loc = tuple(err["loc"])
-    in_entry = len(loc) >= 2 and loc[0] == "objects" and isinstance(loc[1], int)
-    model: type[BaseModel] = SetEntry if in_entry else ObjectSet
-    where = next((str(v) for v in reversed(loc) if isinstance(v, str)), "(top level)")
-    if err["type"] == "extra_forbidden":
-        line, column = positions.key(loc) or (None, None)
-        return ObjectSetError(f"unknown field {loc[-1]!r}", positions.file, line, column,
-                              choices=list(model.model_fields))
-    if err["type"] == "missing":
-        return _error(positions, loc[:-1], f"missing field {loc[-1]!r}", choices=list(model.model_fields))
-    choices = list(ROLES) if loc[-1:] == ("role",) else []
-    value = err.get("input") if not isinstance(err.get("input"), (dict, list)) else None
-    return _error(positions, loc, f"{where}: {err['msg']}", value, choices)
+    return positions.error(path, problem, error=ObjectSetError, value=value, choices=list(choices))
