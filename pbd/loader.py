@@ -50,7 +50,7 @@ def load_program(path: str | os.PathLike, known_plugins: KnownPlugins | None = N
             text = f.read()
     except (OSError, UnicodeDecodeError) as exc:
         detail = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise ProgramValidationError(file, [ProgramError(f"cannot read the program: {detail}", file=file)]) from None
+        raise ProgramValidationError(file, [ProgramError(f"cannot read the program: {detail}", file=file)]) from exc
     return parse_program(text, file=file, known_plugins=known_plugins)
 
 
@@ -72,7 +72,7 @@ def parse_program(text: str, file: str = "<string>", known_plugins: KnownPlugins
         errors += translate(exc, data, positions)
         partial, kept, complete = _partial_program(data)
         errors += check_program(partial, positions.for_steps(kept), known_plugins, complete=complete)
-        raise ProgramValidationError(file, _sorted(_unique(errors))) from None
+        raise ProgramValidationError(file, _sorted(_unique(errors))) from exc
     errors += check_program(program, positions, known_plugins)
     if errors:
         raise ProgramValidationError(file, _sorted(errors))

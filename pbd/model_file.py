@@ -91,8 +91,8 @@ class ModelFormat:
 
         try:
             content = joblib.load(path)
-        except FileNotFoundError:
-            raise self.missing(path) from None
+        except FileNotFoundError as exc:
+            raise self.missing(path) from exc
         except Exception as exc:
             raise ModelError(str(path), f"is not a readable joblib model ({type(exc).__name__}: {exc})") from exc
         if not isinstance(content, dict) or "model" not in content or "header" not in content:
@@ -113,8 +113,8 @@ class ModelCache(Generic[T]):
         """The model at ``path``; the format's ModelError when the file does not exist."""
         try:
             st = os.stat(path)
-        except FileNotFoundError:
-            raise self._format.missing(path) from None
+        except FileNotFoundError as exc:
+            raise self._format.missing(path) from exc
         stamp = (st.st_ino, st.st_mtime_ns, st.st_size)
         entry = self._entries.get(path)
         if entry is not None and entry[0] == stamp:

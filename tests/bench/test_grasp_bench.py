@@ -7,11 +7,12 @@ import csv
 from pathlib import Path
 
 import pytest
+from pydantic import ValidationError
 
 from bench.grasp import report as grasp_report
 from bench.grasp.bench import BenchConfig, BenchError, RunSummary, read_rows, run
 from bench.grasp.trial import RigSettings, trial_poses, training_poses
-from bench.grasp.sets import parse_object_set
+from bench.grasp.sets import ObjectSetError, parse_object_set
 
 PLUGINS = ("plugins.segment_oracle", "plugins.sample_antipodal", "plugins.rank_random", "plugins.rank_pointwise",
            "plugins.rank_pairwise")
@@ -169,3 +170,30 @@ def test_cli_command_registers_through_the_plugin_hook(tmp_path):
     assert config.rig.image_px == (320, 240)
     with pytest.raises(SystemExit):  # a bad --image is a usage error (the message: tests/sim/test_cli_options.py)
         parser.parse_args(["bench", "grasp", "--image", "big"])
+
+
+# (case, object-set text, expected message parts): errors name file:line:column as a program's do
+BAD_OBJECT_SET_FILES = [
+    ("a role that does not exist, at the value, with the roles",
+     "version: 1\nname: s\nobjects:\n  - {name: hammer, role: tested}\n",
+     ["set.yaml:4:26", "unknown value for 'objects[0].role' (got 'tested')", "'trained', 'novel'"]),
+    ("a name that is not text",
+     "version: 1\nname: s\nobjects:\n  - name: [1, 2]\n",
+     ["set.yaml:4:11", "'objects[0].name' should be text"]),
+    ("an empty list of objects",
+     "version: 1\nname: s\nobjects: []\n",
+     ["set.yaml:3:10", "'objects' needs at least 1 item"]),
+    ("another version",
+     "version: 2\nname: s\nobjects: [hammer]\n",
+     ["set.yaml:1:10", "unsupported object set version; this software reads version 1"]),
+]
+
+
+@pytest.mark.parametrize("case, text, expected", BAD_OBJECT_SET_FILES, ids=[c[0] for c in BAD_OBJECT_SET_FILES])
+def test_object_set_errors_name_file_line_and_column(case, text, expected):
+    with pytest.raises(ObjectSetError) as info:
+        parse_object_set(text, "set.yaml")
+    message = str(info.value)
+    for part in expected:
+        assert part in message, f"{case}: expected {part!r} in {message!r}"
+    assert isinstance(info.value.__cause__, ValidationError), f"{case}: pydantic's error is kept as __cause__"

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pybullet as p
 import pytest
+from pydantic import ValidationError
 
 from pbd.errors import SceneError
 from sim import catalog
@@ -109,3 +110,51 @@ def test_built_scene_matches_ground_truth():
         assert math.degrees(pose.yaw_rad) == pytest.approx(scene.objects[0].yaw_deg, abs=1.0)
         with pytest.raises(SceneError, match="target"):
             ground_truth_pose(world, "nothing")
+
+
+SCENE_HEAD = "version: 1\nname: t\nobjects:\n"
+
+# (case, file text, expected message parts): errors in a scene file name file:line:column like a program's
+BAD_SCENE_FILES = [
+    ("a value out of range, at the value",
+     "version: 1\nname: t\ntable:\n  height_m: 2.0\n",
+     ["bad.yaml:4:13", "'table.height_m' should be less than 1.2", "(got 2.0)"]),
+    ("a misspelt key, at the key, with the valid keys",
+     SCENE_HEAD + "  - {name: a, kind: box, positon_m: [0.6, 0.0]}\n",
+     ["bad.yaml:4:26", "unknown key in 'objects[0]' (got 'positon_m')", "'position_m'"]),
+    ("a list of the wrong length",
+     SCENE_HEAD + "  - name: a\n    kind: box\n    position_m: [0.6, 0.0, 1.0]\n",
+     ["bad.yaml:6:17", "'objects[0].position_m' should be a list of 2 numbers"]),
+    ("a colour channel that is not a number (a list of any length)",
+     SCENE_HEAD + "  - {name: a, kind: box, position_m: [0.6, 0.0], rgba: [1, red, 0]}\n",
+     ["bad.yaml:4:60", "'objects[0].rgba[1]' should be a number", "(got 'red')"]),
+    ("an unknown kind, at the kind, with the kinds",
+     SCENE_HEAD + "  - name: a\n    kind: teapot\n    position_m: [0.6, 0.0]\n",
+     ["bad.yaml:5:11", "unknown kind 'teapot'", "'box'"]),
+    ("a repeated object name, at the second",
+     SCENE_HEAD + "  - {name: a, kind: box, position_m: [0.6, 0.0]}\n  - {name: a, kind: can, position_m: [0.7, 0.1]}\n",
+     ["bad.yaml:5:12", "object name 'a' is used twice"]),
+    ("a YAML syntax error",
+     SCENE_HEAD + "  - {name: a, kind: box\n",
+     ["bad.yaml:5:1", "YAML syntax error"]),
+]
+
+
+@pytest.mark.parametrize("case, text, expected", BAD_SCENE_FILES, ids=[c[0] for c in BAD_SCENE_FILES])
+def test_scene_file_errors_name_file_line_and_column(tmp_path, case, text, expected):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(SceneError) as info:
+        load_scene(path)
+    message = str(info.value).replace(str(tmp_path) + "/", "")
+    for part in expected:
+        assert part in message, f"{case}: expected {part!r} in {message!r}"
+
+
+def test_a_scene_file_error_keeps_pydantics_error_as_its_cause(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("version: 1\nname: t\ntable: {height_m: 2.0}\nextra: 1\n")
+    with pytest.raises(SceneError) as info:
+        load_scene(path)
+    assert isinstance(info.value.__cause__, ValidationError), "the pydantic error is kept as __cause__"
+    assert info.value.line == 4 and info.value.more == 1, "the misspelling first, the other problem counted"

@@ -51,7 +51,7 @@ def parse_text(text: str) -> Any:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ValueError(f"not valid YAML: {problem}") from None
+        raise ValueError(f"not valid YAML: {problem}") from exc
 
 
 def literal_values(annotation: Any) -> tuple | None:
