@@ -30,7 +30,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from pbd.errors import BenchError, PbdError
+from pbd.errors import BenchError
 from pbd.plugin_types import SelectionLearner, SelectionRecord
 from pbd.preferences import PreferenceStore
 from bench.grasp.trial import RigSettings, TrialRig, make_registry, stable_seed, trial_poses, training_poses
