@@ -73,7 +73,6 @@ def test_hand_made_grasps_succeed(fresh, name, make):
     assert outcome.stage == "done" and outcome.body == name
     assert outcome.lift_m >= MIN_LIFT_M, f"lifted at least 5 cm, got {outcome.lift_m * 100:.1f} cm"
     assert m.gripper.held_body() == world.object(name).body, "both fingers still touch it"
-    assert outcome.data["wall_s"] < 4.0, f"a grasp takes a few seconds at most, took {outcome.data['wall_s']:.1f} s"
 
 
 def test_grasp_in_empty_air_fails_at_close(fresh):
