@@ -11,6 +11,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rich.console import Console
+
+from pbd.progress import phase_bars
 
 
 def render_scenes(scenes: list[str], seeds: list[int], out_dir: Path, split: str = "learn",
@@ -51,14 +54,13 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def render_command(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.progress import Progress
-
     console = Console()
     total = len(args.scene) * args.seeds
-    with Progress(console=console) as progress:
-        task = progress.add_task(f"rendering {total} scenes", total=total)
+    phase = f"rendering {total} scenes"
+    with phase_bars(console) as (progress, _):
+        progress(phase, 0, total)
+        rendered = iter(range(1, total + 1))
         files = render_scenes(args.scene, list(range(args.seeds)), args.out, args.split, args.noise,
-                              progress=lambda: progress.advance(task))
+                              progress=lambda: progress(phase, next(rendered), total))
     console.print(f"wrote {len(files)} labelled scenes to {args.out / args.split}")
     return 0

@@ -203,3 +203,34 @@ class RunStopped(PbdError):
 
     def message(self) -> str:
         return "run stopped on request"
+
+
+class _Absent:
+    """Stands for a setting that one of two runs does not have; shown as ``absent``."""
+
+    def __repr__(self) -> str:
+        return "absent"
+
+
+ABSENT = _Absent()
+"""The value :class:`SettingsChanged` reports for a setting one side lacks."""
+
+
+@dataclass
+class SettingsChanged(PbdError):
+    """A resumable run refused: its results folder (or file) holds results made with other settings,
+    and adding to them would mix results that are not comparable."""
+
+    folder: str
+    """The results folder (or the file) that holds the earlier results."""
+    changed: dict[str, tuple[Any, Any]] = field(default_factory=dict)
+    """Setting (dotted path for nested settings) -> (the earlier run's value, this run's value);
+    :data:`ABSENT` for a setting one of them does not have."""
+    what: str = "results"
+    """What the folder holds ("results", "labels")."""
+    remedy: str = "use another --out, or delete the folder to start again"
+    """What the user can do about it."""
+
+    def message(self) -> str:
+        changes = ", ".join(f"{name}: {old!r} there, {new!r} now" for name, (old, new) in self.changed.items())
+        return f"{self.folder} holds {self.what} made with other settings ({changes}); {self.remedy}"

@@ -33,6 +33,8 @@ import numpy as np
 from pbd.errors import PbdError
 from pbd.plugin_types import SelectionRecord
 from pbd.preferences import PreferenceStore
+from pbd.progress import PhaseProgress, no_progress
+from bench.report import check_settings
 from bench.grasp.trial import RigSettings, TrialRig, make_registry, stable_seed, trial_poses, training_poses
 from bench.grasp.sets import Member, load_object_set
 
@@ -46,9 +48,6 @@ TRIAL_FIELDS = (
 )
 TRAINING_FIELDS = ("object", "selection", "x_m", "y_m", "yaw_deg", "candidates", "selected", "tried", "succeeded",
                    "seed")
-Progress = Callable[[str, int, int], None]
-"""``progress(phase, done, total)``."""
-
 
 class BenchError(PbdError):
     """A grasp benchmark that cannot run as asked."""
@@ -245,10 +244,7 @@ def _check_settings(out: Path, config: BenchConfig) -> None:
     path = out / "run.json"
     mine = config.fingerprint()
     if path.exists():
-        theirs = json.loads(path.read_text()).get("fingerprint")
-        if theirs != mine:
-            raise BenchError(f"{out} holds results made with other settings ({theirs}); this run has {mine}: "
-                             "use another --out, or delete the folder to start again")
+        check_settings(out, json.loads(path.read_text()).get("fingerprint") or {}, mine)
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"fingerprint": mine, "objects": config.objects, "poses": config.poses,
                                 "rankers": list(config.rankers)}, indent=2) + "\n")
@@ -278,7 +274,7 @@ def available_rankers(config: BenchConfig, registry) -> tuple[list[str], dict[st
     return use, skipped
 
 
-def run(config: BenchConfig, progress: Progress = lambda phase, done, total: None,
+def run(config: BenchConfig, progress: PhaseProgress = no_progress,
         log: Callable[[str], None] = lambda message: None) -> RunSummary:
     """Train pairwise (when asked for), run every trial not yet in ``trials.csv``, write the report."""
     import time
@@ -350,7 +346,7 @@ def run(config: BenchConfig, progress: Progress = lambda phase, done, total: Non
 
 
 def train(config: BenchConfig, members: list[Member], trainable: list[str], workspace: Path,
-          progress: Progress, log: Callable[[str], None]) -> dict:
+          progress: PhaseProgress, log: Callable[[str], None]) -> dict:
     """The demonstrator's selections on the trained objects (those not yet in the store), then each
     trainable ranker retrained when selections were added or it has no model."""
     store = PreferenceStore.for_workspace(workspace)

@@ -10,6 +10,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rich.console import Console
+
+from pbd.progress import phase_bars
 from bench.options import add_image_option
 
 
@@ -48,9 +51,6 @@ def config_from_args(args: argparse.Namespace):
 
 
 def main(args: argparse.Namespace) -> int:
-    from rich.console import Console
-
-    from pbd.progress import phase_bars
     from bench.grasp import bench as grasp_bench
 
     console = Console(highlight=False)

@@ -59,6 +59,8 @@ import numpy as np
 from pbd.errors import PbdError
 from pbd.grasp import Grasp
 from pbd.preferences import workspace_dir
+from pbd.progress import PhaseProgress, no_progress
+from bench.report import check_settings
 
 LABELS_FORMAT = "pbd.grasp-labels"
 LABELS_VERSION = 1
@@ -72,8 +74,6 @@ PERTURB_ACROSS_M = 0.04
 PERTURB_APPROACH_M = 0.03
 PERTURB_HAND_AXIS_M = 0.02
 PERTURB_TURN_DEG = 45.0
-
-Progress = Callable[[str, int, int], None]
 
 
 class LabelError(PbdError):
@@ -213,12 +213,8 @@ class LabelFile:
         if meta.get("format") != LABELS_FORMAT or meta.get("version") != str(LABELS_VERSION):
             raise LabelError(f"{self.path} is not a {LABELS_FORMAT} version {LABELS_VERSION} file "
                              f"(format {meta.get('format')!r}, version {meta.get('version')!r})")
-        theirs = json.loads(meta.get("settings", "{}"))
-        if theirs != settings:
-            changed = sorted(k for k in set(theirs) | set(settings) if theirs.get(k) != settings.get(k))
-            raise LabelError(f"{self.path} holds labels made with other settings ("
-                             + ", ".join(f"{k}: {theirs.get(k)!r} there, {settings.get(k)!r} now" for k in changed)
-                             + "); use another --out, or the same settings to resume")
+        check_settings(self.path, json.loads(meta.get("settings", "{}")), settings, what="labels",
+                       remedy="use another --out, or the same settings to resume")
 
     def done(self) -> set[tuple[str, int]]:
         with self._connect() as db:
@@ -410,7 +406,7 @@ def tally(path: Path) -> dict[str, dict[str, int]]:
     return out
 
 
-def run(config: LabelConfig, progress: Progress = lambda phase, done, total: None,
+def run(config: LabelConfig, progress: PhaseProgress = no_progress,
         log: Callable[[str], None] = lambda message: None) -> LabelSummary:
     """Label every (object, pose) not yet in the file; see the module docstring."""
     from bench.grasp.trial import stable_seed

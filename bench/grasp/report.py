@@ -16,14 +16,13 @@ Figure 4, 1-SE error bars, a star over each ranker that differs from pairwise wi
 from __future__ import annotations
 
 import json
-import os
 import platform
 from collections import Counter
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 
+from bench.report import date_utc, machine_line, markdown_table
 from bench.stats import rm_anova, standard_error, tukey_hsd
 
 DIFFICULT_RANDOM_FAILURE = 0.5
@@ -80,8 +79,8 @@ def write_report(out: Path, rows: list[dict], summary, config) -> dict:
     rates, incomplete = per_object_rates(rows, [m.name for m in summary.members], rankers, config.poses)
     analysis = analyse(rates, roles, rankers)
     meta = {
-        "date_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "machine": f"{platform.machine()}, {_cores()} cores, {platform.system()} {platform.release()}, no GPU used",
+        "date_utc": date_utc(),
+        "machine": machine_line(),
         "python": platform.python_version(),
         "objects": config.objects, "poses": config.poses, "seed": config.seed, "jobs": config.jobs,
         "image_px": list(config.rig.image_px), "segmenter": config.rig.segmenter, "sampler": config.rig.sampler,
@@ -95,10 +94,6 @@ def write_report(out: Path, rows: list[dict], summary, config) -> dict:
     (out / "results.md").write_text(markdown(analysis, rates, roles, rankers, rows, meta))
     figure(analysis, rankers, out / "figure.png")
     return analysis
-
-
-def _cores() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 def _plain(value):
@@ -117,7 +112,7 @@ def _p(p: float) -> str:
 
 def markdown(analysis: dict, rates: dict, roles: dict, rankers: list[str], rows: list[dict], meta: dict) -> str:
     lines = [f"# Grasp experiment: {', '.join(rankers)}", "",
-             f"- date (UTC): {meta['date_utc']}; machine: {meta['machine']}; Python {meta['python']}",
+             f"- date: {meta['date_utc']}; machine: {meta['machine']}",
              f"- object set `{meta['objects']}`, {meta['poses']} poses per object, seed {meta['seed']}, "
              f"{meta['jobs']} jobs; camera {meta['image_px'][0]}x{meta['image_px'][1]}, segmenter "
              f"`{meta['segmenter']}`, sampler `{meta['sampler']}`",
@@ -136,11 +131,11 @@ def markdown(analysis: dict, rates: dict, roles: dict, rankers: list[str], rows:
                      + ", ".join(f"`{name}` {digest}" for name, digest in meta["models"].items()))
     if meta["incomplete"]:
         lines.append(f"- incomplete, left out of the statistics: {', '.join(meta['incomplete'])}")
-    lines += ["", "## Success rate (%, mean over objects ± 1 standard error)", "",
-              "| set | objects | " + " | ".join(rankers) + " |", "|---|---|" + "---|" * len(rankers)]
-    for set_name, entry in analysis.items():
-        cells = [_pct(entry["mean"][r], entry["se"][r]) for r in rankers] if entry["n"] else ["-"] * len(rankers)
-        lines.append(f"| {set_name} | {entry['n']} | " + " | ".join(cells) + " |")
+    lines += ["", "## Success rate (%, mean over objects ± 1 standard error)", ""]
+    lines += markdown_table(
+        ["set", "objects", *rankers],
+        ([set_name, entry["n"]] + ([_pct(entry["mean"][r], entry["se"][r]) for r in rankers] if entry["n"]
+                                   else ["-"] * len(rankers)) for set_name, entry in analysis.items()))
     lines += ["", "## Statistics (one-way repeated-measures ANOVA, Tukey HSD)", ""]
     for set_name, entry in analysis.items():
         if "anova" not in entry:
@@ -148,26 +143,25 @@ def markdown(analysis: dict, rates: dict, roles: dict, rankers: list[str], rows:
             continue
         a = entry["anova"]
         lines += [f"**{set_name}** ({entry['n']} objects): F({a['df'][0]}, {a['df'][1]}) = {a['F']:.2f}, "
-                  f"p = {_p(a['p'])}", "", "| comparison | difference (points) | 95% CI | p |", "|---|---|---|---|"]
-        for c in entry["tukey"]:
-            lines.append(f"| {c['a']} − {c['b']} | {100 * c['mean_difference']:+.1f} | "
-                         f"[{100 * c['ci_low']:+.1f}, {100 * c['ci_high']:+.1f}] | {_p(c['p'])} |")
+                  f"p = {_p(a['p'])}", ""]
+        lines += markdown_table(
+            ["comparison", "difference (points)", "95% CI", "p"],
+            ([f"{c['a']} − {c['b']}", f"{100 * c['mean_difference']:+.1f}",
+              f"[{100 * c['ci_low']:+.1f}, {100 * c['ci_high']:+.1f}]", _p(c["p"])] for c in entry["tukey"]))
         lines.append("")
     lines += ["## Difficult objects (Random fails at least half the time)", ""]
     difficult = analysis["difficult"]["objects"]
     lines.append(", ".join(f"{n} ({roles[n]}, Random {100 * rates[n]['random']:.0f}%)" for n in difficult)
                  if difficult else "none" if "random" in rankers else "undefined: the random ranker was not run")
-    lines += ["", "## Per object (success rate %)", "", "| object | role | " + " | ".join(rankers) + " |",
-              "|---|---|" + "---|" * len(rankers)]
-    for name in sorted(rates, key=lambda n: (roles[n], n)):
-        lines.append(f"| {name} | {roles[name]} | " + " | ".join(f"{100 * rates[name][r]:.0f}" for r in rankers) + " |")
+    lines += ["", "## Per object (success rate %)", ""]
+    lines += markdown_table(["object", "role", *rankers],
+                            ([name, roles[name]] + [f"{100 * rates[name][r]:.0f}" for r in rankers]
+                             for name in sorted(rates, key=lambda n: (roles[n], n))))
     stages = Counter((r["ranker"], r["stage"]) for r in rows if r["object"] in rates and r["ranker"] in rankers
                      and int(r["pose"]) < meta["poses"])
     names = sorted({s for _, s in stages})
-    lines += ["", "## Outcome stages (trials)", "", "| ranker | " + " | ".join(names) + " |",
-              "|---|" + "---|" * len(names)]
-    for r in rankers:
-        lines.append(f"| {r} | " + " | ".join(str(stages.get((r, s), 0)) for s in names) + " |")
+    lines += ["", "## Outcome stages (trials)", ""]
+    lines += markdown_table(["ranker", *names], ([r] + [stages.get((r, s), 0) for s in names] for r in rankers))
     return "\n".join(lines) + "\n"
 
 

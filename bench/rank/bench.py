@@ -12,7 +12,6 @@ Run ``pbd bench rank [--quick]`` or ``python -m bench.rank.bench [--quick]``.
 from __future__ import annotations
 
 import argparse
-import platform
 import statistics
 import sys
 import tempfile
@@ -25,6 +24,7 @@ from pbd.grasp import Grasp
 from pbd.plugin_types import RankingContext, SelectionRecord
 from pbd.preferences import PreferenceStore
 from pbd.segment import Segment
+from bench.report import machine_line
 
 TARGET_S = 0.1
 """The issue's figure: ranking 200 candidates in under 0.1 s on the project's 2-core machine."""
@@ -116,18 +116,12 @@ def run(ranker_name: str = "pairwise", candidates: int = 200, repeats: int = 20,
     out(f"  model trained on SYNTHETIC preference data for this timing: {selections} selections of a simulated "
         f"user among 20 candidates, {report.rows} rows; fit {report.fit_seconds:.3f} s "
         f"(train call incl. store read and model write {train_s:.3f} s)")
-    out(f"  machine: {platform.machine()}, {_cpu_count()} cores, Python {platform.python_version()}")
+    out(f"  machine: {machine_line()}")
     out(f"  first rank (loads the model file): {first_s * 1000:.1f} ms")
     verdict = "meets" if median_s < TARGET_S else "MISSES"
     out(f"  median of {repeats} ranks: {median_s * 1000:.1f} ms (min {min(times) * 1000:.1f} ms); "
         f"{verdict} the {TARGET_S * 1000:.0f} ms target")
     return result
-
-
-def _cpu_count() -> int:
-    import os
-
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 def _configure(p: argparse.ArgumentParser) -> None:

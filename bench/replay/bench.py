@@ -36,7 +36,9 @@ from typing import Callable, Iterator
 import numpy as np
 
 from pbd.errors import LandmarkNotFound, PbdError, UnreachableError
+from pbd.progress import PhaseProgress, no_progress
 from bench.replay.demo import Seen, Watcher, demonstrate, file_sha, frame_error, open_world, registry
+from bench.report import check_settings
 from sim.scene import PerturbLevel
 
 STRATEGIES = ("ranked", "demonstrated")
@@ -59,12 +61,10 @@ TRIAL_FIELDS = (
     "landmark_distance", "target_object", "matched_object", "frame_error_m", "frame_error_deg",
     "segmenter", "ranker", "wall_s",
 )
-Progress = Callable[[str, int, int], None]
-"""``progress(phase, done, total)``."""
-
 
 class ReplayBenchError(PbdError):
-    """A replay benchmark that cannot run as asked (bad option, changed settings in OUT, failed demonstration)."""
+    """A replay benchmark that cannot run as asked (bad option, a program changed since its demonstration
+    in OUT, failed demonstration); other settings than OUT's are :class:`pbd.errors.SettingsChanged`."""
 
     def __init__(self, detail: str):
         super().__init__(detail)
@@ -227,7 +227,8 @@ def _settings(config: ReplayConfig) -> dict:
 
 
 def _check_out(config: ReplayConfig, out: Path) -> dict:
-    """``run.json``'s settings, written when new; ReplayBenchError when an earlier run used others."""
+    """``run.json``'s settings, written when new; SettingsChanged when an earlier run used others, or
+    other sizes for a level of the same name (new levels may be added)."""
     from pbd.atomic import atomic_write_text
 
     path = out / "run.json"
@@ -235,12 +236,9 @@ def _check_out(config: ReplayConfig, out: Path) -> dict:
     levels = {lv.name: lv.model_dump() for lv in config.levels}
     if path.exists():
         earlier = json.loads(path.read_text())
-        if earlier["settings"] != settings:
-            raise ReplayBenchError(f"{out} holds a run with other settings ({earlier['settings']}); "
-                                   "use another --out, or the same options")
-        for name, level in levels.items():
-            if name in earlier["levels"] and earlier["levels"][name] != level:
-                raise ReplayBenchError(f"{out} holds level {name!r} with other sizes; use another --out")
+        shared = [name for name in levels if name in earlier["levels"]]
+        check_settings(out, {**earlier["settings"], "levels": {n: earlier["levels"][n] for n in shared}},
+                       {**settings, "levels": {n: levels[n] for n in shared}})
         levels = {**earlier["levels"], **levels}
     atomic_write_text(path, json.dumps({"settings": settings, "levels": levels}, indent=2) + "\n")
     return settings
@@ -301,7 +299,7 @@ class Summary:
     files: dict[str, str] = field(default_factory=dict)
 
 
-def run(config: ReplayConfig, progress: Progress = lambda phase, done, total: None,
+def run(config: ReplayConfig, progress: PhaseProgress = no_progress,
         log: Callable[[str], None] = lambda message: None) -> Summary:
     """Demonstrate, replay what is not in ``OUT/trials.csv`` yet, and write the report."""
     from bench.replay import report as replay_report

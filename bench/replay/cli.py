@@ -8,6 +8,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rich.console import Console
+
+from pbd.progress import phase_bars
 
 
 def add_parser(bench):
@@ -50,23 +53,12 @@ def config_from_args(args: argparse.Namespace):
 
 
 def main(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
     from bench.replay import bench as replay_bench
 
     console = Console(highlight=False)
     config = config_from_args(args)
-    tasks: dict[str, int] = {}
-    with Progress(TextColumn("{task.description:<10}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TextColumn("eta"), TimeRemainingColumn(), console=console) as bar:
-
-        def progress(phase: str, done: int, total: int) -> None:
-            if phase not in tasks:
-                tasks[phase] = bar.add_task(phase, total=max(total, 1))
-            bar.update(tasks[phase], completed=done, total=max(total, 1))
-
-        replay_bench.run(config, progress=progress, log=lambda message: bar.console.print(message))
+    with phase_bars(console, label_width=10) as (progress, log):
+        replay_bench.run(config, progress=progress, log=log)
     out = Path(config.out)
     console.print((out / "results.md").read_text(), markup=False)
     console.print(f"wrote {out / 'trials.csv'}, {out / 'results.md'}, {out / 'summary.json'}, {out / 'success.png'}")

@@ -13,15 +13,15 @@ strategy succeeded).
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import math
-import os
-import platform
 import statistics
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
+
+from pbd.atomic import atomic_write_text
+from bench.report import date_utc, machine_line, markdown_table
 
 Z_95 = 1.959964
 
@@ -135,19 +135,17 @@ def summarise(config, rows: list[dict]) -> dict:
 
 
 def _failures(rows: list[dict], strategies) -> list[str]:
-    lines = ["| strategy | why it failed | trials |", "|---|---|---|"]
-    for s in strategies:
-        counts = Counter(r["stage"] or "?" for r in rows if r["strategy"] == s and not int(r["success"]))
-        for stage, n in counts.most_common():
-            lines.append(f"| {s} | {stage} | {n} |")
-    return lines
+    counts = {s: Counter(r["stage"] or "?" for r in rows if r["strategy"] == s and not int(r["success"]))
+              for s in strategies}
+    return markdown_table(["strategy", "why it failed", "trials"],
+                          ([s, stage, n] for s in strategies for stage, n in counts[s].most_common()))
 
 
 def _frame_errors(config, rows: list[dict]) -> list[str]:
     """Per program and level: the frame-estimate error at the demonstrated grasp point, and in the turn.
     Both strategies see the same scene and cloud, so the first strategy's rows stand for both."""
-    lines = ["| program | level | trials | median error at the grasp point (cm) | 90th percentile (cm) | "
-             "median turn error (°) | turn off by more than 90° |", "|---|---|---|---|---|---|---|"]
+    lines = markdown_table(["program", "level", "trials", "median error at the grasp point (cm)",
+                            "90th percentile (cm)", "median turn error (°)", "turn off by more than 90°"], [])
     for program in sorted({r["program"] for r in rows}):
         for level in config.levels:
             mine = _select(rows, program=program, level=level.name, strategy=config.strategies[0])
@@ -166,7 +164,7 @@ def markdown(config, rows: list[dict], summary: dict, meta: dict) -> str:
     lines = [
         "# pbd bench replay",
         "",
-        f"- date (UTC): {meta['date_utc']}; machine: {meta['machine']}; this invocation {meta['elapsed_s']:.0f} s "
+        f"- date: {meta['date_utc']}; machine: {meta['machine']}; this invocation {meta['elapsed_s']:.0f} s "
         f"({meta['trials_run']} trials run, {meta['trials_resumed']} resumed); "
         f"{len(walls)} trials took {sum(walls):.0f} s of worker time, median {statistics.median(walls) if walls else 0:.1f} s",
         f"- camera depth noise: {'on' if config.noise else 'off'}; segmenter: {config.segmenter or 'the program’s'}; "
@@ -175,17 +173,16 @@ def markdown(config, rows: list[dict], summary: dict, meta: dict) -> str:
         "",
     ]
     for program, table in summary["programs"].items():
-        lines += [f"## {'All programs' if program == 'all' else program}", "",
-                  "| level | move, turn, distractors | " + " | ".join(config.strategies) + " |",
-                  "|---|---|" + "---|" * len(config.strategies)]
-        for level in config.levels:
-            cells = [Rate(table[level.name][s]["successes"], table[level.name][s]["trials"]).cell()
-                     for s in config.strategies]
-            lines.append(f"| {level.name} | {level_label(level)} | " + " | ".join(cells) + " |")
         pooled = summary["perturbed"][program]
         cells = [Rate(pooled[s]["successes"], pooled[s]["trials"]).cell() for s in config.strategies]
-        lines += ["| **perturbed** | every level but the unperturbed | " + " | ".join(f"**{c}**" for c in cells) + " |",
-                  ""]
+        lines += [f"## {'All programs' if program == 'all' else program}", ""]
+        lines += markdown_table(
+            ["level", "move, turn, distractors", *config.strategies],
+            [[level.name, level_label(level)] + [Rate(table[level.name][s]["successes"],
+                                                      table[level.name][s]["trials"]).cell() for s in config.strategies]
+             for level in config.levels]
+            + [["**perturbed**", "every level but the unperturbed"] + [f"**{c}**" for c in cells]])
+        lines.append("")
     paired = summary.get("paired")
     if paired:
         verdict = "do not overlap" if paired["intervals_separated"] else "overlap"
@@ -243,11 +240,9 @@ def plot(config, summary: dict, path: Path) -> None:
 
 def write(config, rows: list[dict], out: Path, elapsed_s: float, summary) -> None:
     """``results.md``, ``summary.json`` and ``success.png`` in ``out`` from the trial rows."""
-    from pbd.atomic import atomic_write_text
-
     meta = {
-        "date_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M"),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()} (no GPU used)",
+        "date_utc": date_utc(),
+        "machine": machine_line(),
         "elapsed_s": elapsed_s, "trials_run": summary.trials_run, "trials_resumed": summary.trials_resumed,
     }
     table = summarise(config, rows)

@@ -6,13 +6,15 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import os
 import statistics
 from pathlib import Path
 
 from rich.console import Console
 
+from pbd.atomic import atomic_write_text
 from pbd.cli_run import add_run_options, run_once
+from pbd.progress import phase_bars
+from bench.report import machine_line, markdown_table
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -28,13 +30,12 @@ def add_parser(bench: argparse._SubParsersAction) -> None:
 
 
 def bench_command(args) -> int:
-    from rich.progress import Progress
-
     seeds = list(range(2 if args.quick else args.seeds))
     rows = []
-    with Progress(console=console) as progress:
-        task = progress.add_task(f"running {args.program} on {len(seeds)} seeds", total=len(seeds))
-        for seed in seeds:
+    phase = f"running {args.program} on {len(seeds)} seeds"
+    with phase_bars(console) as (progress, _):
+        progress(phase, 0, len(seeds))
+        for done, seed in enumerate(seeds, start=1):
             record, _ = run_once(args.program, args, seed, args.out / f"seed{seed}")
             durations = {s["action"]: s.get("duration_s", 0.0) for s in record.steps}
             cpu = {s["action"]: s.get("cpu_s", 0.0) for s in record.steps}
@@ -48,14 +49,12 @@ def bench_command(args) -> int:
                 "grasps_cpu_s": cpu.get("generate-grasps", 0.0),
                 "failure": "" if failed is None else f"{failed['id']}: {failed.get('error', '')}",
             })
-            progress.advance(task)
+            progress(phase, done, len(seeds))
     write_bench_tables(rows, args)
     return 0
 
 
 def write_bench_tables(rows: list[dict], args) -> None:
-    from pbd.atomic import atomic_write_text
-
     args.out.mkdir(parents=True, exist_ok=True)
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
@@ -79,15 +78,14 @@ def write_bench_tables(rows: list[dict], args) -> None:
         "",
         f"**success: {n_ok} of {len(rows)}**",
         "",
-        f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end",
+        f"machine (at the end): {machine_line()}",
         "",
-        "| measure | wall median / max (s) | CPU median / max (s) |",
-        "|---|---|---|",
     ]
-    for key, label in [("look_s", "look (render + cloud)"), ("segment_s", "segment"),
-                       ("grasps_s", "generate-grasps (sample + rank)"), ("select_s", "select-grasp (execute)"),
-                       ("place_s", "place"), ("wall_s", "whole run, wall time")]:
-        lines.append(f"| {label} | {stat(key)} | {cpu(key.replace('_s', '_cpu_s'))} |")
+    measures = [("look_s", "look (render + cloud)"), ("segment_s", "segment"),
+                ("grasps_s", "generate-grasps (sample + rank)"), ("select_s", "select-grasp (execute)"),
+                ("place_s", "place"), ("wall_s", "whole run, wall time")]
+    lines += markdown_table(["measure", "wall median / max (s)", "CPU median / max (s)"],
+                            ([label, stat(key), cpu(key.replace("_s", "_cpu_s"))] for key, label in measures))
     failures = [f"- seed {r['seed']}: {r['failure']}" for r in rows if not r["success"]]
     if failures:
         lines += ["", "Failures:"] + failures

@@ -13,20 +13,22 @@ from __future__ import annotations
 
 import argparse
 import csv
-import datetime as dt
-import os
-import platform
 import shlex
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from rich.console import Console
+from rich.table import Table
 
 from pbd.data import mosd
 from pbd.errors import DatasetError, PbdError, PluginFailed
 from pbd.data.pcd import read_pcd
 from pbd.data.segmetrics import SegScores, pool, score_scene, segment_ids
+from pbd.plugins import default_registry
+from pbd.progress import phase_bars
+from bench.report import date_utc, machine_line, markdown_table
 
 DEFAULT_SEGMENTERS = ("euclidean", "richtsfeld")
 """Benchmarked when no ``--segmenter`` is given (plus ``oracle`` when it is installed)."""
@@ -115,12 +117,8 @@ def add_parser(bench_subparsers: argparse._SubParsersAction) -> argparse.Argumen
 
 def run(args: argparse.Namespace, registry=None) -> int:
     """Run the benchmark as ``args`` asks; write the outputs; return the exit code (0)."""
-    from rich.console import Console
-
     console = Console()
     if registry is None:
-        from pbd.plugins import default_registry
-
         registry = default_registry()
     segmenters = _choose_segmenters(registry, args.segmenter, console)
     root = mosd.resolve_dataset(args.dataset)
@@ -169,32 +167,29 @@ def _choose_segmenters(registry, names: list[str] | None, console) -> dict[str, 
 
 
 def evaluate(segmenters: dict[str, object], scenes: list[mosd.Scene], console=None) -> list[SceneResult]:
-    """Score every segmenter on every scene, with a progress bar; DatasetError for an unlabelled scene."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
+    """Score every segmenter on every scene, with a progress bar per segmenter; DatasetError for an
+    unlabelled scene."""
     results: list[SceneResult] = []
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=False) as progress:
-        task = progress.add_task("segmenting", total=len(scenes) * len(segmenters))
+    with phase_bars(console or Console(), label_width=12) as (progress, _):
+        for name in segmenters:
+            progress(name, 0, len(scenes))
         warm_up = read_pcd(scenes[0].path) if scenes else None
         for name, segmenter in segmenters.items():  # untimed: one-off costs (model loading, imports)
-            progress.update(task, description=f"{name:>12} warm-up")
             _segment(name, segmenter, warm_up)
-        for scene in scenes:
+        for done, scene in enumerate(scenes, start=1):
             cloud = read_pcd(scene.path)
             if cloud.labels is None:
                 raise DatasetError(str(scene.path), "has no 'label' field, so it cannot be scored")
             valid = cloud.valid_mask()
             n_points = valid.size
             for name, segmenter in segmenters.items():
-                progress.update(task, description=f"{name:>12} {scene.name:<10}")
                 start, start_cpu = time.perf_counter(), time.process_time()
                 segmentation = _segment(name, segmenter, cloud)
                 seconds, cpu = time.perf_counter() - start, time.process_time() - start_cpu
                 pred = segment_ids(segmentation.segments, n_points)
                 scores = score_scene(cloud.labels, pred, valid)
                 results.append(SceneResult(name, scene.name, scene.category, scores, seconds, cpu))
-                progress.advance(task)
+                progress(name, done, len(scenes))
     return results
 
 
@@ -227,28 +222,6 @@ def summarise(results: list[SceneResult]) -> list[GroupResult]:
     return groups
 
 
-def machine_description() -> str:
-    """CPU model and core count, OS and Python, for the report header."""
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    system = f"{platform.system()} {platform.release()}; Python {platform.python_version()}"
-    return f"{model}, {os.cpu_count()} cores, no GPU used; {system}"
-
-
-def load_average() -> str:
-    """The 1, 5 and 15 minute load averages (other work on the machine inflates the timings)."""
-    try:
-        return " / ".join(f"{v:.2f}" for v in os.getloadavg())
-    except OSError:
-        return "unknown"
-
-
 def write_outputs(
     results: list[SceneResult], groups: list[GroupResult], out: Path, command: str, dataset: Path
 ) -> dict[str, Path]:
@@ -274,48 +247,40 @@ def _fmt(value: float) -> str:
 def markdown_report(results: list[SceneResult], groups: list[GroupResult], command: str, dataset: Path) -> str:
     """The benchmark as Markdown: header facts, overall table, F per category, full per-category table."""
     scenes = list(dict.fromkeys(r.scene for r in results))
-    when = dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
     lines = [
         "# Segmentation benchmark",
         "",
         f"- command: `{command}`",
         f"- dataset: `{dataset}`, {len(scenes)} scenes: {', '.join(scenes)}",
-        f"- machine: {machine_description()}; load average {load_average()}",
-        f"- date: {when}",
+        f"- machine: {machine_line()}",
+        f"- date: {date_utc()}",
         "- scores pooled over the points (and objects) of all scenes in a group; s/frame is the wall time of "
         "`segment()` alone, after one untimed warm-up call per segmenter",
         "",
         "## Overall",
         "",
-        "| segmenter | Overlap P | R | F | F >= 0.75 | F_os | F_us "
-        "| median s/frame | max s/frame | median CPU s/frame |",
-        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for g in (g for g in groups if g.group == "overall"):
-        row = g.scores.as_row()
-        cells = [_fmt(row[c]) for c in SCORE_COLUMNS] + [f"{g.median_s:.3f}", f"{g.max_s:.3f}", f"{g.median_cpu_s:.3f}"]
-        lines.append(f"| {g.segmenter} | " + " | ".join(cells) + " |")
+    lines += markdown_table(
+        ["segmenter", "Overlap P", "R", "F", "F >= 0.75", "F_os", "F_us", "median s/frame", "max s/frame",
+         "median CPU s/frame"],
+        ([g.segmenter] + [_fmt(g.scores.as_row()[c]) for c in SCORE_COLUMNS]
+         + [f"{g.median_s:.3f}", f"{g.max_s:.3f}", f"{g.median_cpu_s:.3f}"] for g in groups if g.group == "overall"))
     categories = list(dict.fromkeys(g.group for g in groups if g.group != "overall"))
     if categories:
-        lines += ["", "## Overlap F per category", "", "| segmenter | " + " | ".join(categories) + " | overall |"]
-        lines.append("|---" * (len(categories) + 2) + "|")
-        for name in dict.fromkeys(g.segmenter for g in groups):
-            by_group = {g.group: g for g in groups if g.segmenter == name}
-            cells = [_fmt(by_group[c].scores.f) if c in by_group else "-" for c in categories + ["overall"]]
-            lines.append(f"| {name} | " + " | ".join(cells) + " |")
-        lines += [
-            "",
-            "## All scores per category",
-            "",
-            "| segmenter | category | scenes | objects | P | R | F | F >= 0.75 | F_os | F_us "
-            "| median s | max s | median CPU s |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-        ]
-        for g in groups:
-            row = g.scores.as_row()
-            cells = [str(g.scores.scenes), str(g.scores.objects)] + [_fmt(row[c]) for c in SCORE_COLUMNS]
-            cells += [f"{g.median_s:.3f}", f"{g.max_s:.3f}", f"{g.median_cpu_s:.3f}"]
-            lines.append(f"| {g.segmenter} | {g.group} | " + " | ".join(cells) + " |")
+        lines += ["", "## Overlap F per category", ""]
+        by_segmenter = {name: {g.group: g for g in groups if g.segmenter == name}
+                        for name in dict.fromkeys(g.segmenter for g in groups)}
+        lines += markdown_table(
+            ["segmenter", *categories, "overall"],
+            ([name] + [_fmt(by_group[c].scores.f) if c in by_group else "-" for c in categories + ["overall"]]
+             for name, by_group in by_segmenter.items()))
+        lines += ["", "## All scores per category", ""]
+        lines += markdown_table(
+            ["segmenter", "category", "scenes", "objects", "P", "R", "F", "F >= 0.75", "F_os", "F_us", "median s",
+             "max s", "median CPU s"],
+            ([g.segmenter, g.group, g.scores.scenes, g.scores.objects]
+             + [_fmt(g.scores.as_row()[c]) for c in SCORE_COLUMNS]
+             + [f"{g.median_s:.3f}", f"{g.max_s:.3f}", f"{g.median_cpu_s:.3f}"] for g in groups))
     return "\n".join(lines) + "\n"
 
 
@@ -377,8 +342,6 @@ def plot_f_by_category(groups: list[GroupResult], path: Path) -> None:
 
 
 def _print_summary(console, groups: list[GroupResult], paths: dict[str, Path]) -> None:
-    from rich.table import Table
-
     table = Table(title="Overall")
     for column in ("segmenter", *SCORE_COLUMNS, "median s", "max s"):
         table.add_column(column, justify="right")

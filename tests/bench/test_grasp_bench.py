@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from pbd.errors import SettingsChanged
 from bench.grasp import report as grasp_report
-from bench.grasp.bench import BenchConfig, BenchError, RunSummary, read_rows, run
+from bench.grasp.bench import BenchConfig, RunSummary, read_rows, run
 from bench.grasp.trial import RigSettings, trial_poses, training_poses
 from bench.grasp.sets import parse_object_set
 
@@ -97,8 +98,10 @@ def test_other_settings_in_the_same_folder_are_refused(tmp_path):
     config = _config(tmp_path)
     config.out.mkdir(parents=True)
     (config.out / "run.json").write_text('{"fingerprint": {"seed": 99}}')
-    with pytest.raises(BenchError, match="other settings"):
+    with pytest.raises(SettingsChanged, match="other settings") as refused:
         run(config)
+    assert refused.value.changed["seed"] == (99, 0), "expected the seed named, with the old and the new value"
+    assert refused.value.folder == str(config.out)
 
 
 def test_poses_are_preselected_and_distinct():

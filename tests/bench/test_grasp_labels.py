@@ -13,6 +13,7 @@ import plugins.rank_agile.labels as reader
 import plugins.rank_pairwise as rank_pairwise
 import bench.grasp.labels_cli as labels_plugin
 import bench.plugin as bench_plugin
+from pbd.errors import SettingsChanged
 from pbd.plugins import PluginRegistry, make_manager
 from bench.grasp import labels as grasp_labels
 from bench.grasp.labels import LabelConfig, LabelError, LabelFile, LabelPose, label_poses
@@ -64,7 +65,7 @@ def test_a_file_made_with_other_settings_is_refused(tmp_path):
     path = tmp_path / "labels.sqlite"
     LabelFile(path, {"per_look": 2, "seed": 0})
     LabelFile(path, {"per_look": 2, "seed": 0})  # the same settings: resume
-    with pytest.raises(LabelError, match="per_look: 2 there, 3 now"):
+    with pytest.raises(SettingsChanged, match="per_look: 2 there, 3 now"):
         LabelFile(path, {"per_look": 3, "seed": 0})
 
 

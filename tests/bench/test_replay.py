@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pbd.errors import SceneError
+from pbd.errors import SceneError, SettingsChanged
 from pbd.interpreter import Interpreter
 from pbd.loader import dump_program, parse_program
 from pbd.plugins import PluginRegistry, default_registry, make_manager
@@ -140,7 +140,7 @@ def test_both_strategies_replay_a_perturbed_scene_and_the_run_resumes(demonstrat
     assert (again.trials_run, again.trials_resumed) == (0, 2), "expected a rerun to resume, running nothing"
     other = replay_bench.ReplayConfig(programs=(BOX_PROGRAM,), trials=1, levels=(replay_bench.LEVELS["small"],),
                                       noise=False, out=out)
-    with pytest.raises(replay_bench.ReplayBenchError, match="other settings"):
+    with pytest.raises(SettingsChanged, match="noise: True there, False now"):
         replay_bench.run(other)
 
 
