@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -38,18 +40,38 @@ def matrix_from_quaternion(q_xyzw: np.ndarray) -> np.ndarray:
     )
 
 
+def rotation_x(angle_rad: float) -> np.ndarray:
+    """3x3 rotation by ``angle_rad`` about the x axis (right-handed)."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rotation_y(angle_rad: float) -> np.ndarray:
+    """3x3 rotation by ``angle_rad`` about the y axis (right-handed)."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
 def rotation_z(yaw_rad: float) -> np.ndarray:
+    """3x3 rotation by ``yaw_rad`` about the z axis (right-handed)."""
     c, s = np.cos(yaw_rad), np.sin(yaw_rad)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def matrix_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
     """Rotation R = Rz(yaw) Ry(pitch) Rx(roll), the URDF convention."""
-    cr, sr = np.cos(roll_rad), np.sin(roll_rad)
-    cp, sp = np.cos(pitch_rad), np.sin(pitch_rad)
-    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    return rotation_z(yaw_rad) @ ry @ rx
+    return rotation_z(yaw_rad) @ rotation_y(pitch_rad) @ rotation_x(roll_rad)
+
+
+def rotation_angle_rad(rotation: np.ndarray) -> float:
+    """The angle in [0, pi] of a 3x3 rotation (about whatever axis): arccos((trace - 1) / 2)."""
+    return float(np.arccos(np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def quaternion_angle_rad(q1_xyzw, q2_xyzw) -> float:
+    """The angle in [0, pi] of the rotation between two unit quaternions (x, y, z, w), sign-invariant."""
+    dot = abs(float(np.dot(np.asarray(q1_xyzw), np.asarray(q2_xyzw))))
+    return 2.0 * math.acos(min(1.0, dot))
 
 
 def transform(rotation: np.ndarray, translation_m: np.ndarray) -> np.ndarray:

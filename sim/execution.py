@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as pb
 
+from pbd.geometry import rotation_y
 from pbd.grasp import FETCH_GRIPPER, Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
 from sim.fetch_model import TORSO_JOINT
@@ -115,14 +116,9 @@ def hand_orientations(rotation: np.ndarray):
     for tilt in TILTS_DEG:
         for r in given:
             for sign in (1.0, -1.0):
-                tipped = r @ _about_y(np.radians(sign * tilt))
+                tipped = r @ rotation_y(np.radians(sign * tilt))
                 if tipped[2, 0] < r[2, 0] - 1e-6:
                     yield tipped, tilt
-
-
-def _about_y(angle_rad: float) -> np.ndarray:
-    c, s = np.cos(angle_rad), np.sin(angle_rad)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def plan_grasp(m: Manipulator, grasp: Grasp) -> GraspPlan | str:

@@ -33,7 +33,7 @@ import numpy as np
 import pybullet as pb
 
 from pbd.atomic import atomic_write_text
-from pbd.geometry import quaternion_from_matrix
+from pbd.geometry import quaternion_from_matrix, rotation_angle_rad
 from sim.fetch_model import ARM_JOINTS, GRIPPER_LINK, TORSO_JOINT, fetch_urdf_path
 
 POSITION_TOLERANCE_M = 0.001
@@ -84,14 +84,12 @@ class Pose(NamedTuple):
 
 def pose_error(a: Pose, b: Pose) -> tuple[float, float]:
     """(distance in m, angle in rad) between two poses."""
-    cos = (np.trace(a.rotation.T @ b.rotation) - 1.0) / 2.0
-    return float(np.linalg.norm(a.position_m - b.position_m)), float(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return float(np.linalg.norm(a.position_m - b.position_m)), rotation_angle_rad(a.rotation.T @ b.rotation)
 
 
 def _rotation_vector(r: np.ndarray) -> np.ndarray:
     """Axis times angle of a rotation matrix (the orientation error the iteration drives to zero)."""
-    cos = np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)
-    angle = np.arccos(cos)
+    angle = rotation_angle_rad(r)
     axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
     if angle < 1e-6:
         return axis / 2.0

@@ -31,6 +31,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 from pbd.errors import PbdError
+from pbd.geometry import rotation_angle_rad
 from pbd.plugin_types import SelectionRecord
 from pbd.preferences import PreferenceStore
 from pbd.progress import PhaseProgress, no_progress
@@ -162,7 +163,7 @@ def _executed_fields(look, ranking, done) -> dict:
            "candidates": len(look.candidates), "rank": done.rank, "skipped_unreachable": done.skipped,
            "lift_m": round(float(done.outcome.lift_m), 4),
            "calibration_error_mm": round(1000 * float(np.linalg.norm(shift)), 2),
-           "calibration_error_deg": round(float(np.degrees(np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1)))), 2)}
+           "calibration_error_deg": round(float(np.degrees(rotation_angle_rad(turn))), 2)}
     if done.candidate >= 0:
         grasp = look.candidates[done.candidate]
         q = grasp.quaternion_xyzw()

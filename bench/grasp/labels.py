@@ -56,7 +56,10 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+import plugins.sample_antipodal as sample_antipodal
+import plugins.segment_oracle as segment_oracle
 from pbd.errors import PbdError
+from pbd.geometry import rotation_x
 from pbd.grasp import Grasp
 from pbd.preferences import workspace_dir
 from pbd.progress import PhaseProgress, no_progress
@@ -66,8 +69,9 @@ LABELS_FORMAT = "pbd.grasp-labels"
 LABELS_VERSION = 1
 LABELS_FILENAME = "grasp_labels.sqlite"
 """Default label file in the workspace (the ``agile`` trainer reads the same name)."""
-BUILTIN_PLUGINS = ("plugins.segment_oracle", "plugins.sample_antipodal")
-"""The plugin modules a labelling rig loads: the look and the candidates do not depend on what else is installed."""
+BUILTIN_PLUGINS = (segment_oracle.__name__, sample_antipodal.__name__)
+"""Names of the plugin modules a labelling rig loads (names, so that the rig's settings can be sent to
+worker processes): the look and the candidates do not depend on what else is installed."""
 DEFAULT_PER_LOOK = 12
 DEFAULT_PERTURBED = 12
 PERTURB_ACROSS_M = 0.04
@@ -281,10 +285,8 @@ def perturb(grasp: Grasp, rng: np.random.Generator) -> Grasp:
     across, along, up = rng.uniform(-1.0, 1.0, 3) * (PERTURB_ACROSS_M, PERTURB_APPROACH_M, PERTURB_HAND_AXIS_M)
     turn = np.radians(rng.uniform(-PERTURB_TURN_DEG, PERTURB_TURN_DEG))
     rotation = np.asarray(grasp.rotation, dtype=np.float64)
-    c, s = np.cos(turn), np.sin(turn)
-    about_approach = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
     position = np.asarray(grasp.position_m, dtype=np.float64) + rotation @ np.array([along, across, up])
-    return Grasp(position, rotation @ about_approach, grasp.width_m)
+    return Grasp(position, rotation @ rotation_x(turn), grasp.width_m)  # the approach is the hand's x axis
 
 
 def with_perturbed(look, count: int, rng: np.random.Generator):

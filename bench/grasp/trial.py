@@ -43,14 +43,15 @@ import pybullet as pb
 from scipy.spatial.transform import Rotation
 
 from pbd import features, metrics
+from pbd.geometry import quaternion_angle_rad
 from pbd.grasp import FETCH_GRIPPER, Grasp
 from pbd.plugin_types import Ranking, RankingContext
 from pbd.plugins import PluginRegistry, default_registry, make_manager
 from pbd.robot import GraspOutcome
 from pbd.segment import Segment
-from sim import catalog
 from sim.camera import DepthNoise, HeadCamera
 from sim.fetch_model import FINGER_JOINTS
+from sim.scene import object_kind
 from sim.world import STOW_POSE, SimWorld
 
 TABLE_HEIGHT_M = 0.73
@@ -87,13 +88,6 @@ def stable_seed(*parts) -> int:
     return zlib.crc32(":".join(str(p) for p in parts).encode()) & 0x7FFFFFFF
 
 
-def object_kind(name: str) -> catalog.ObjectKind:
-    """A benchmark object's kind, or a sim.catalog kind."""
-    from sim.objects import OBJECTS
-
-    return OBJECTS[name].kind if name in OBJECTS else catalog.get_kind(name)
-
-
 @dataclass(frozen=True)
 class RigSettings:
     """How every worker's rig is set up (picklable: sent to worker processes)."""
@@ -103,7 +97,9 @@ class RigSettings:
     segmenter: str = "oracle"
     sampler: str = "antipodal"
     plugin_modules: tuple[str, ...] = ()
-    """Extra plugin modules to register (tests); with ``load_entry_points`` the installed ones too."""
+    """Names of plugin modules to register (``module.__name__`` of modules the caller imported; names
+    because the settings are pickled for worker processes); with ``load_entry_points`` the installed
+    ones too."""
     load_entry_points: bool = True
     settle_s: float = 0.5
     depth_noise: bool = True
@@ -246,7 +242,7 @@ class TrialRig:
             outcome = execute_grasp(self.manipulator, look.executed(index, error))
             after = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)[1]
         self.manipulator.held = None
-        return outcome, _angle_deg(before, after)
+        return outcome, math.degrees(quaternion_angle_rad(before, after))
 
     def execute_ranking(self, look: Look, ranking: Ranking, seed: int) -> Executed:
         """The ranker's top reachable grasp, executed (outcome stage 'unreachable' when none is).
@@ -319,8 +315,3 @@ def _target_segment(segments: list[Segment], cloud, label: int) -> Segment | Non
             best, best_hits = segment, hits
     return best
 
-
-def _angle_deg(q1, q2) -> float:
-    """Angle of the rotation between two xyzw quaternions, in degrees."""
-    dot = abs(float(np.dot(np.asarray(q1), np.asarray(q2))))
-    return math.degrees(2.0 * math.acos(min(1.0, dot)))
