@@ -152,3 +152,30 @@ class DoublesPlugin:
 
 def registry_of_doubles(*extra) -> PluginRegistry:
     return PluginRegistry(make_manager([DoublesPlugin(), *extra], load_entry_points=False))
+
+
+# ----- synthetic object points (the ray-cast tabletop frames are bench.synthetic's) ------------------
+def box_surface_points(size_m, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points drawn on the six faces of an axis-aligned box of ``size_m`` centred at the origin
+    (a face axis and a side per point, the other two coordinates uniform)."""
+    size = np.asarray(size_m, float)
+    p = rng.uniform(-size / 2, size / 2, (n, 3))
+    face = rng.integers(0, 3, n)
+    p[np.arange(n), face] = rng.choice([-1.0, 1.0], n) * size[face] / 2
+    return p
+
+
+def box_face_grid(lo_m, hi_m, spacing_m: float) -> np.ndarray:
+    """A regular grid of points on the five faces a camera can see of a box standing on a table (all
+    but the bottom), between its corners ``lo_m`` and ``hi_m``; each point once."""
+    lo, hi = np.asarray(lo_m, float), np.asarray(hi_m, float)
+    axes = [np.arange(lo[i], hi[i] + 1e-9, spacing_m) for i in range(3)]
+    faces = []
+    for i in range(3):
+        j, k = [a for a in range(3) if a != i]
+        u, v = np.meshgrid(axes[j], axes[k], indexing="ij")
+        for value in (lo[i], hi[i]) if i < 2 else (hi[i],):
+            face = np.zeros((u.size, 3))
+            face[:, i], face[:, j], face[:, k] = value, u.ravel(), v.ravel()
+            faces.append(face)
+    return np.unique(np.vstack(faces).round(6), axis=0)

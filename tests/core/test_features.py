@@ -8,17 +8,12 @@ import pytest
 from pbd.features import mean_lab, object_dimensions, object_features, object_frame, srgb_to_lab
 from pbd.geometry import matrix_from_rpy, rotation_z
 from pbd.segment import Segment
+from tests.doubles import box_surface_points
 
 
 def box_surface(size_m, n=4000, seed=0) -> np.ndarray:
     """Points on the six faces of an axis-aligned box centred at the origin."""
-    rng = np.random.default_rng(seed)
-    size = np.asarray(size_m, float)
-    p = rng.uniform(-size / 2, size / 2, (n, 3))
-    face = rng.integers(0, 3, n)
-    side = rng.choice([-1.0, 1.0], n)
-    p[np.arange(n), face] = side * size[face] / 2
-    return p
+    return box_surface_points(size_m, n, np.random.default_rng(seed))
 
 
 @pytest.mark.parametrize(

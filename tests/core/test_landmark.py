@@ -11,6 +11,7 @@ from pbd.geometry import rotation_z
 from pbd.landmark import DEFAULT_THRESHOLD, landmark_distance, landmark_from_segment, match_landmark
 from pbd.program import Landmark
 from pbd.segment import Segment
+from tests.doubles import box_surface_points
 
 RED, BLUE, GREEN = (200, 40, 40), (40, 60, 200), (50, 160, 60)
 
@@ -18,11 +19,7 @@ RED, BLUE, GREEN = (200, 40, 40), (40, 60, 200), (50, 160, 60)
 def box_segment(segment_id, size_m, centre_m, rgb, yaw_rad=0.0, seed=0, n=3000) -> Segment:
     """A segment of points on a box's faces with slightly varying colour (shading)."""
     rng = np.random.default_rng(seed)
-    size = np.asarray(size_m, float)
-    p = rng.uniform(-size / 2, size / 2, (n, 3))
-    face = rng.integers(0, 3, n)
-    p[np.arange(n), face] = rng.choice([-1.0, 1.0], n) * size[face] / 2
-    points = p @ rotation_z(yaw_rad).T + np.asarray(centre_m, float)
+    points = box_surface_points(size_m, n, rng) @ rotation_z(yaw_rad).T + np.asarray(centre_m, float)
     colours = np.clip(np.asarray(rgb) * rng.uniform(0.9, 1.05, (n, 1)), 0, 255).astype(np.uint8)
     return Segment(segment_id, np.arange(n), points, colours)
 

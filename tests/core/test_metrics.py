@@ -10,6 +10,7 @@ from pbd.geometry import matrix_from_rpy
 from pbd.grasp import Grasp
 from pbd.metrics import environment_points, grasp_metrics, pointwise_scores
 from pbd.segment import Segment
+from tests.doubles import box_face_grid
 
 # an upright box 0.04 (x) by 0.08 (y) by 0.12 (z) m standing on a table at z = 0.72
 BOX_CENTRE = np.array([0.70, 0.0, 0.78])
@@ -18,19 +19,7 @@ BOX_SIZE = np.array([0.04, 0.08, 0.12])
 
 def box_points(spacing_m=0.004) -> np.ndarray:
     """A regular grid on the box's five visible faces (not the bottom)."""
-    lo, hi = BOX_CENTRE - BOX_SIZE / 2, BOX_CENTRE + BOX_SIZE / 2
-    axes = [np.arange(lo[i], hi[i] + 1e-9, spacing_m) for i in range(3)]
-    faces = []
-    for i in range(3):
-        j, k = [a for a in range(3) if a != i]
-        u, v = np.meshgrid(axes[j], axes[k], indexing="ij")
-        for value in (lo[i], hi[i]):
-            if i == 2 and value == lo[i]:
-                continue
-            face = np.zeros((u.size, 3))
-            face[:, i], face[:, j], face[:, k] = value, u.ravel(), v.ravel()
-            faces.append(face)
-    return np.unique(np.vstack(faces).round(6), axis=0)
+    return box_face_grid(BOX_CENTRE - BOX_SIZE / 2, BOX_CENTRE + BOX_SIZE / 2, spacing_m)
 
 
 def table_points(spacing_m=0.003) -> np.ndarray:

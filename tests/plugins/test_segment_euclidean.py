@@ -10,6 +10,7 @@ from bench.synthetic import synthetic_tabletop_cloud
 from pbd.cloud import PointCloud
 from pbd.plugins import PluginRegistry, make_manager
 from plugins.segment_euclidean import EuclideanSegmenter
+from tests.doubles import box_face_grid
 
 TABLE_Z = 0.72
 
@@ -23,14 +24,7 @@ def grid(lo, hi, spacing):
 def box_on_table(centre_xy, size, spacing=0.004) -> np.ndarray:
     """The top and four sides of a box standing on the table."""
     (x, y), (sx, sy, sz) = centre_xy, size
-    lo, hi = np.array([x - sx / 2, y - sy / 2, TABLE_Z]), np.array([x + sx / 2, y + sy / 2, TABLE_Z + sz])
-    faces = [grid([lo[0], lo[1], hi[2]], [hi[0], hi[1], hi[2]], spacing)]
-    for axis in (0, 1):
-        for value in (lo[axis], hi[axis]):
-            a, b = lo.copy(), hi.copy()
-            a[axis] = b[axis] = value
-            faces.append(grid(a, b, spacing))
-    return np.unique(np.vstack(faces).round(6), axis=0)
+    return box_face_grid([x - sx / 2, y - sy / 2, TABLE_Z], [x + sx / 2, y + sy / 2, TABLE_Z + sz], spacing)
 
 
 def tabletop(boxes, crumbs=False, clutter=True):
