@@ -22,7 +22,6 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
-import multiprocessing
 import os
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -36,6 +35,7 @@ from pbd.plugin_types import SelectionRecord
 from pbd.preferences import PreferenceStore
 from pbd.progress import PhaseProgress, no_progress
 from bench.report import check_settings
+from bench.workers import run_tasks
 from bench.grasp.trial import RigSettings, TrialRig, make_registry, stable_seed, trial_poses, training_poses
 from bench.grasp.sets import Member, load_object_set
 
@@ -191,19 +191,7 @@ def _selection(task: dict) -> dict:
 
 def _run_tasks(fn, tasks: list[dict], init_args: tuple, jobs: int) -> Iterable[dict]:
     """Results of ``fn`` over ``tasks`` as they finish, in this process (jobs 1) or a process pool."""
-    if not tasks:
-        return
-    if jobs <= 1:
-        _worker_init(*init_args)
-        try:
-            for task in tasks:
-                yield fn(task)
-        finally:
-            _worker_close()
-        return
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(min(jobs, len(tasks)), initializer=_worker_init, initargs=init_args) as pool:
-        yield from pool.imap_unordered(fn, tasks, chunksize=1)
+    return run_tasks(fn, tasks, jobs, _worker_init, init_args, _worker_close)
 
 
 # ----- files ---------------------------------------------------------------------------------------

@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import io
 import json
-import multiprocessing
 import sqlite3
 import time
 import zlib
@@ -64,6 +63,7 @@ from pbd.grasp import Grasp
 from pbd.preferences import workspace_dir
 from pbd.progress import PhaseProgress, no_progress
 from bench.report import check_settings
+from bench.workers import run_tasks
 
 LABELS_FORMAT = "pbd.grasp-labels"
 LABELS_VERSION = 1
@@ -358,19 +358,7 @@ def _label(task: dict) -> dict:
 
 
 def _run_tasks(tasks: list[dict], image_px: tuple[int, int], jobs: int) -> Iterable[dict]:
-    if not tasks:
-        return
-    if jobs <= 1:
-        _worker_init(image_px)
-        try:
-            for task in tasks:
-                yield _label(task)
-        finally:
-            _worker_close()
-        return
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(min(jobs, len(tasks)), initializer=_worker_init, initargs=(image_px,)) as pool:
-        yield from pool.imap_unordered(_label, tasks, chunksize=1)
+    return run_tasks(_label, tasks, jobs, _worker_init, (image_px,), _worker_close)
 
 
 # ----- the run -------------------------------------------------------------------------------------

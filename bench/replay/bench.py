@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import csv
 import json
-import multiprocessing
 import time
 import zlib
 from dataclasses import dataclass, field, replace
@@ -39,6 +38,7 @@ from pbd.errors import LandmarkNotFound, PbdError, UnreachableError
 from pbd.progress import PhaseProgress, no_progress
 from bench.replay.demo import Seen, Watcher, demonstrate, file_sha, frame_error, open_world, registry
 from bench.report import check_settings
+from bench.workers import run_tasks
 from sim.scene import PerturbLevel
 
 STRATEGIES = ("ranked", "demonstrated")
@@ -337,12 +337,4 @@ def run(config: ReplayConfig, progress: PhaseProgress = no_progress,
 
 
 def _results(todo: list[Trial], jobs: int) -> Iterator[dict]:
-    if not todo:
-        return
-    if jobs == 1:
-        for trial in todo:
-            yield _worker(trial)
-        return
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(min(jobs, len(todo))) as pool:
-        yield from pool.imap_unordered(_worker, todo)
+    return run_tasks(_worker, todo, jobs)
