@@ -22,7 +22,6 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
-import multiprocessing
 import os
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -31,8 +30,12 @@ from typing import Callable, Iterable
 import numpy as np
 
 from pbd.errors import BenchError
+from pbd.geometry import rotation_angle_rad
 from pbd.plugin_types import SelectionLearner, SelectionRecord
 from pbd.preferences import PreferenceStore
+from pbd.progress import PhaseProgress, no_progress
+from bench.report import check_settings
+from bench.workers import run_tasks
 from bench.grasp.trial import RigSettings, TrialRig, make_registry, stable_seed, trial_poses, training_poses
 from bench.grasp.sets import Member, load_object_set
 
@@ -46,9 +49,6 @@ TRIAL_FIELDS = (
 )
 TRAINING_FIELDS = ("object", "selection", "x_m", "y_m", "yaw_deg", "candidates", "selected", "tried", "succeeded",
                    "seed")
-Progress = Callable[[str, int, int], None]
-"""``progress(phase, done, total)``."""
-
 
 @dataclass(frozen=True)
 class BenchConfig:
@@ -156,7 +156,7 @@ def _executed_fields(look, ranking, done) -> dict:
            "candidates": len(look.candidates), "rank": done.rank, "skipped_unreachable": done.skipped,
            "lift_m": round(float(done.outcome.lift_m), 4),
            "calibration_error_mm": round(1000 * float(np.linalg.norm(shift)), 2),
-           "calibration_error_deg": round(float(np.degrees(np.arccos(np.clip((np.trace(turn) - 1) / 2, -1, 1)))), 2)}
+           "calibration_error_deg": round(float(np.degrees(rotation_angle_rad(turn))), 2)}
     if done.candidate >= 0:
         grasp = look.candidates[done.candidate]
         q = grasp.quaternion_xyzw()
@@ -184,19 +184,7 @@ def _selection(task: dict) -> dict:
 
 def _run_tasks(fn, tasks: list[dict], init_args: tuple, jobs: int) -> Iterable[dict]:
     """Results of ``fn`` over ``tasks`` as they finish, in this process (jobs 1) or a process pool."""
-    if not tasks:
-        return
-    if jobs <= 1:
-        _worker_init(*init_args)
-        try:
-            for task in tasks:
-                yield fn(task)
-        finally:
-            _worker_close()
-        return
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(min(jobs, len(tasks)), initializer=_worker_init, initargs=init_args) as pool:
-        yield from pool.imap_unordered(fn, tasks, chunksize=1)
+    return run_tasks(fn, tasks, jobs, _worker_init, init_args, _worker_close)
 
 
 # ----- files ---------------------------------------------------------------------------------------
@@ -238,10 +226,7 @@ def _check_settings(out: Path, config: BenchConfig) -> None:
     path = out / "run.json"
     mine = config.fingerprint()
     if path.exists():
-        theirs = json.loads(path.read_text()).get("fingerprint")
-        if theirs != mine:
-            raise BenchError(f"{out} holds results made with other settings ({theirs}); this run has {mine}: "
-                             "use another --out, or delete the folder to start again")
+        check_settings(out, json.loads(path.read_text()).get("fingerprint") or {}, mine)
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"fingerprint": mine, "objects": config.objects, "poses": config.poses,
                                 "rankers": list(config.rankers)}, indent=2) + "\n")
@@ -271,7 +256,7 @@ def available_rankers(config: BenchConfig, registry) -> tuple[list[str], dict[st
     return use, skipped
 
 
-def run(config: BenchConfig, progress: Progress = lambda phase, done, total: None,
+def run(config: BenchConfig, progress: PhaseProgress = no_progress,
         log: Callable[[str], None] = lambda message: None) -> RunSummary:
     """Train pairwise (when asked for), run every trial not yet in ``trials.csv``, write the report."""
     import time
@@ -343,7 +328,7 @@ def run(config: BenchConfig, progress: Progress = lambda phase, done, total: Non
 
 
 def train(config: BenchConfig, members: list[Member], trainable: list[str], workspace: Path,
-          progress: Progress, log: Callable[[str], None]) -> dict:
+          progress: PhaseProgress, log: Callable[[str], None]) -> dict:
     """The demonstrator's selections on the trained objects (those not yet in the store), then each
     trainable ranker retrained when selections were added or it has no model."""
     store = PreferenceStore.for_workspace(workspace)

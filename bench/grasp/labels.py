@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import io
 import json
-import multiprocessing
 import sqlite3
 import time
 import zlib
@@ -56,24 +55,29 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+import plugins.sample_antipodal as sample_antipodal
+import plugins.segment_oracle as segment_oracle
 from pbd.errors import LabelError
+from pbd.geometry import rotation_x
 from pbd.grasp import Grasp
 from pbd.preferences import workspace_dir
+from pbd.progress import PhaseProgress, no_progress
+from bench.report import check_settings
+from bench.workers import run_tasks
 
 LABELS_FORMAT = "pbd.grasp-labels"
 LABELS_VERSION = 1
 LABELS_FILENAME = "grasp_labels.sqlite"
 """Default label file in the workspace (the ``agile`` trainer reads the same name)."""
-BUILTIN_PLUGINS = ("plugins.segment_oracle", "plugins.sample_antipodal")
-"""The plugin modules a labelling rig loads: the look and the candidates do not depend on what else is installed."""
+BUILTIN_PLUGINS = (segment_oracle.__name__, sample_antipodal.__name__)
+"""Names of the plugin modules a labelling rig loads (names, so that the rig's settings can be sent to
+worker processes): the look and the candidates do not depend on what else is installed."""
 DEFAULT_PER_LOOK = 12
 DEFAULT_PERTURBED = 12
 PERTURB_ACROSS_M = 0.04
 PERTURB_APPROACH_M = 0.03
 PERTURB_HAND_AXIS_M = 0.02
 PERTURB_TURN_DEG = 45.0
-
-Progress = Callable[[str, int, int], None]
 
 
 @dataclass(frozen=True)
@@ -206,12 +210,8 @@ class LabelFile:
         if meta.get("format") != LABELS_FORMAT or meta.get("version") != str(LABELS_VERSION):
             raise LabelError(f"{self.path} is not a {LABELS_FORMAT} version {LABELS_VERSION} file "
                              f"(format {meta.get('format')!r}, version {meta.get('version')!r})")
-        theirs = json.loads(meta.get("settings", "{}"))
-        if theirs != settings:
-            changed = sorted(k for k in set(theirs) | set(settings) if theirs.get(k) != settings.get(k))
-            raise LabelError(f"{self.path} holds labels made with other settings ("
-                             + ", ".join(f"{k}: {theirs.get(k)!r} there, {settings.get(k)!r} now" for k in changed)
-                             + "); use another --out, or the same settings to resume")
+        check_settings(self.path, json.loads(meta.get("settings", "{}")), settings, what="labels",
+                       remedy="use another --out, or the same settings to resume")
 
     def done(self) -> set[tuple[str, int]]:
         with self._connect() as db:
@@ -278,10 +278,8 @@ def perturb(grasp: Grasp, rng: np.random.Generator) -> Grasp:
     across, along, up = rng.uniform(-1.0, 1.0, 3) * (PERTURB_ACROSS_M, PERTURB_APPROACH_M, PERTURB_HAND_AXIS_M)
     turn = np.radians(rng.uniform(-PERTURB_TURN_DEG, PERTURB_TURN_DEG))
     rotation = np.asarray(grasp.rotation, dtype=np.float64)
-    c, s = np.cos(turn), np.sin(turn)
-    about_approach = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
     position = np.asarray(grasp.position_m, dtype=np.float64) + rotation @ np.array([along, across, up])
-    return Grasp(position, rotation @ about_approach, grasp.width_m)
+    return Grasp(position, rotation @ rotation_x(turn), grasp.width_m)  # the approach is the hand's x axis
 
 
 def with_perturbed(look, count: int, rng: np.random.Generator):
@@ -353,19 +351,7 @@ def _label(task: dict) -> dict:
 
 
 def _run_tasks(tasks: list[dict], image_px: tuple[int, int], jobs: int) -> Iterable[dict]:
-    if not tasks:
-        return
-    if jobs <= 1:
-        _worker_init(image_px)
-        try:
-            for task in tasks:
-                yield _label(task)
-        finally:
-            _worker_close()
-        return
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(min(jobs, len(tasks)), initializer=_worker_init, initargs=(image_px,)) as pool:
-        yield from pool.imap_unordered(_label, tasks, chunksize=1)
+    return run_tasks(_label, tasks, jobs, _worker_init, (image_px,), _worker_close)
 
 
 # ----- the run -------------------------------------------------------------------------------------
@@ -403,7 +389,7 @@ def tally(path: Path) -> dict[str, dict[str, int]]:
     return out
 
 
-def run(config: LabelConfig, progress: Progress = lambda phase, done, total: None,
+def run(config: LabelConfig, progress: PhaseProgress = no_progress,
         log: Callable[[str], None] = lambda message: None) -> LabelSummary:
     """Label every (object, pose) not yet in the file; see the module docstring."""
     from bench.grasp.trial import stable_seed
