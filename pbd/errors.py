@@ -203,3 +203,18 @@ class RunStopped(PbdError):
 
     def message(self) -> str:
         return "run stopped on request"
+
+
+@dataclass
+class StoreError(PbdError):
+    """A workspace store (the preference database) that cannot be used: corrupt, truncated, not a
+    database, a directory, made by another program, or of a newer schema. Says what to do about it."""
+
+    path: str
+    problem: str
+    """What is wrong with the file, e.g. 'is not an SQLite database'."""
+    what_to_do: str
+    """How the user gets going again, e.g. 'move it away; pbd then starts a new, empty store'."""
+
+    def message(self) -> str:
+        return f"preference store {self.path}: {self.problem}; {self.what_to_do}"
