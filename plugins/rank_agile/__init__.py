@@ -7,9 +7,9 @@ environment cloud inside a candidate's closing region become a small binary imag
 (:mod:`plugins.rank_agile.svm`); candidates are ranked by that score, ties by the pointwise score
 (:mod:`plugins.rank_agile.ranker`). The SVM learns from grasp outcomes labelled in simulation
 (``pbd ranker label``, then ``pbd ranker train --ranker agile``: :mod:`plugins.rank_agile.training`);
-a default model trained that way ships in this package (``default_model.joblib``).
+a default model trained that way ships in this package (``default_model.npz``).
 
-This module stays import-light (it is loaded with every plugin): scipy, scikit-learn and joblib are
+This module stays import-light (it is loaded with every plugin): scipy and scikit-learn are
 imported only when a model is loaded, trained, or a ranking is made.
 """
 

@@ -1,18 +1,19 @@
-"""AGILE model files: ``{"header": {...}, "model": {arrays}}`` written with joblib, read back only if they fit.
+"""AGILE model files: the SVM's arrays and a JSON header in an ``.npz`` (:mod:`pbd.model_file`), read if they fit.
 
 The header (conventions of :mod:`plugins.rank_pairwise.model_file`): ``kind``
-(``pbd.agile-grasp-classifier``), ``version`` (1), ``features`` (the grasp-image and HOG settings,
-:meth:`plugins.rank_agile.features.FeatureSpec.as_dict`), ``n_features``, ``trained_at``, and the
-training provenance (label file and its SHA-256, label, look and object counts, success rate,
-SVM settings, cross-validated accuracy, scikit-learn version used for fitting). The model is plain
-numpy arrays (:class:`plugins.rank_agile.svm.PolySvm`), so loading needs no scikit-learn and a file
-works whatever scikit-learn version is installed.
+(``pbd.agile-grasp-classifier``), ``version`` (2, the ``.npz`` layout; 1 was a joblib pickle),
+``features`` (the grasp-image and HOG settings, :meth:`plugins.rank_agile.features.FeatureSpec.as_dict`),
+``n_features``, ``trained_at``, and the training provenance (label file and its SHA-256, label, look
+and object counts, success rate, SVM settings, cross-validated accuracy, scikit-learn version used
+for fitting). The model is plain numpy arrays (:class:`plugins.rank_agile.svm.PolySvm`), so loading
+needs no scikit-learn, a file works whatever scikit-learn version is installed, and loading cannot
+run code.
 
 A file that is missing, unreadable, of another ``kind`` or ``version``, made with other features, or
 whose arrays do not fit the header is refused with :class:`pbd.errors.ModelError` naming the file and
 what differs (:class:`pbd.model_file.ModelFormat` reads, checks and writes the file). Files are written
-atomically (:func:`pbd.atomic.atomic_write_bytes`). joblib files are pickles: load models only from your
-own workspace or this package.
+atomically (:func:`pbd.atomic.atomic_write_bytes`). A pickled ``models/agile.joblib`` of an older pbd is
+refused with a ModelError saying to retrain; it is never loaded.
 """
 
 from __future__ import annotations
@@ -28,18 +29,26 @@ from plugins.rank_agile.features import DEFAULT_FEATURES, FeatureSpec
 from plugins.rank_agile.svm import PolySvm
 
 MODEL_KIND = "pbd.agile-grasp-classifier"
-MODEL_VERSION = 1
-MODEL_RELPATH = Path("models") / "agile.joblib"
-DEFAULT_MODEL_PATH = Path(__file__).with_name("default_model.joblib")
+MODEL_VERSION = 2
+MODEL_RELPATH = Path("models") / "agile.npz"
+LEGACY_RELPATH = Path("models") / "agile.joblib"
+"""Where pbd before the ``.npz`` layout wrote the model (a pickle): refused, never loaded."""
+DEFAULT_MODEL_PATH = Path(__file__).with_name("default_model.npz")
 """The model shipped with the package (trained from simulated grasp labels; provenance in docs/ranking.md)."""
 RETRAIN_HINT = "retrain with `pbd ranker train --ranker agile` (labels from `pbd ranker label`)"
 FORMAT = model_file.ModelFormat(MODEL_KIND, MODEL_VERSION, MODEL_RELPATH, what="an agile model file",
-                                retrain_hint=RETRAIN_HINT, compress=3)
+                                retrain_hint=RETRAIN_HINT, legacy_relpath=LEGACY_RELPATH)
 
 
 def model_path(workspace: str | os.PathLike | None = None) -> Path:
-    """``models/agile.joblib`` in the workspace (see :func:`pbd.preferences.workspace_dir`)."""
+    """``models/agile.npz`` in the workspace (see :func:`pbd.preferences.workspace_dir`)."""
     return FORMAT.path(workspace)
+
+
+def trained_model_path(workspace: str | os.PathLike | None = None) -> Path | None:
+    """The workspace's trained model if there is one, else None; ModelError when only an older pbd's
+    pickled ``models/agile.joblib`` is there (:meth:`pbd.model_file.ModelFormat.workspace_model`)."""
+    return FORMAT.workspace_model(workspace)
 
 
 @dataclass(frozen=True)

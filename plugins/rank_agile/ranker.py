@@ -6,7 +6,7 @@ SVM's decision value, highest first; ties (identical images, e.g. empty ones) ar
 pointwise score (lower first), then by the sampler's order. The reported score is the Platt-scaled
 P(success), in [0, 1].
 
-Which model: an explicit ``model_path``; else ``<workspace>/models/agile.joblib`` when it exists (what
+Which model: an explicit ``model_path``; else ``<workspace>/models/agile.npz`` when it exists (what
 ``pbd ranker train --ranker agile`` writes); else the default model shipped in this package.
 """
 
@@ -43,12 +43,11 @@ class AgileRanker:
     @property
     def model_path(self) -> Path:
         """The model file :meth:`rank` uses (see the module docstring)."""
-        from plugins.rank_agile.model_file import DEFAULT_MODEL_PATH, model_path
+        from plugins.rank_agile.model_file import DEFAULT_MODEL_PATH, trained_model_path
 
         if self.explicit_model is not None:
             return self.explicit_model
-        trained = model_path(self.workspace)
-        return trained if trained.exists() else DEFAULT_MODEL_PATH
+        return trained_model_path(self.workspace) or DEFAULT_MODEL_PATH
 
     def model(self):
         """The loaded, checked model (:class:`plugins.rank_agile.model_file.LoadedModel`); ModelError if unusable."""
@@ -65,7 +64,7 @@ class AgileRanker:
 
     def train(self, workspace: str | os.PathLike | None = None, progress=None, folds: int = 5, seed: int = 0):
         """Train from ``<workspace>/grasp_labels.sqlite`` (``pbd ranker label``), write
-        ``<workspace>/models/agile.joblib``; returns a :class:`plugins.rank_agile.training.TrainingReport`."""
+        ``<workspace>/models/agile.npz``; returns a :class:`plugins.rank_agile.training.TrainingReport`."""
         from plugins.rank_agile.labels import labels_path
         from plugins.rank_agile.model_file import model_path
         from plugins.rank_agile.training import train_from_labels

@@ -38,10 +38,11 @@ class PairwiseRanker:
         return model_path(self.workspace)
 
     def rank(self, context: RankingContext) -> Ranking:
+        from plugins.rank_pairwise.model_file import trained_model_path
         from plugins.rank_pairwise.voting import pointwise_order, vote_ranking
 
-        path = self.model_path
-        if not path.exists():
+        path = trained_model_path(self.workspace)
+        if path is None:
             order, scores = pointwise_order(context.metrics)
             return Ranking(order, scores, [FALLBACK_WARNING])
         model = self._cache.get(path)

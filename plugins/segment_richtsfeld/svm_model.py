@@ -1,10 +1,12 @@
 """The relation model: two SVMs giving P(same object) for structural and assembly relations.
 
 Each SVM is scikit-learn's libsvm C-SVC with an RBF kernel and Platt-scaled probability estimates
-(:func:`make_svm`), behind a MinMaxScaler to [-1, 1], as in the paper. A model file (joblib) holds both pipelines with
-what they depend on: a format version, the feature names of each kind, the patch and grid parameters
-the features were computed with, and the training provenance. Loading checks all of it, so a file
-made for other features fails loudly instead of scoring nonsense.
+(:func:`make_svm`), behind a MinMaxScaler to [-1, 1], as in the paper. A model file is an ``.npz``
+(:mod:`pbd.model_file`): both classifiers as plain arrays (:class:`plugins.segment_richtsfeld.rbf_svm.RbfSvm`,
+which predicts what the fitted pipeline does) and a JSON header with what they depend on: a format
+version, the feature names of each kind, the patch and grid parameters the features were computed
+with, and the training provenance. Loading checks all of it, so a file made for other features fails
+loudly instead of scoring nonsense.
 
 Clutter correction: Platt scaling calibrates the probabilities to the training scenes' share of
 same-object relations. In a scene with more candidate relations per patch than the training scenes
@@ -13,7 +15,8 @@ that share is smaller, so the odds are scaled down by the ratio of the two share
 counts alone (no labels needed): see :meth:`RelationModel.probabilities`. Scenes sparser than the
 training scenes are left as they are.
 
-Model files are pickles: load only files you trust (the default model ships with the package).
+Loading a model file cannot run code (no pickles). A pickled ``.joblib`` model of an older pbd is
+refused with a ModelError saying to retrain with ``pbd segmenter train``; it is never loaded.
 """
 
 from __future__ import annotations
@@ -23,15 +26,22 @@ from pathlib import Path
 
 import numpy as np
 
+from pbd import model_file
 from pbd.errors import ModelError
 from plugins.segment_richtsfeld.patches import PatchParams
+from plugins.segment_richtsfeld.rbf_svm import ConstantProbability, RbfSvm, from_sklearn
 from plugins.segment_richtsfeld.relations import ASSEMBLY_FEATURES, STRUCTURAL_FEATURES
 
-FORMAT = "pbd-richtsfeld-relations"
-MODEL_VERSION = 2
-"""Bump when the features or their meaning change; older files then fail to load with a ModelError."""
+MODEL_KIND = "pbd-richtsfeld-relations"
+MODEL_VERSION = 3
+"""Bump when the features or their meaning change; older files then fail to load with a ModelError.
+3: the ``.npz`` layout (2 was a joblib pickle)."""
+RETRAIN_HINT = "retrain with `pbd segmenter train --out MODEL.npz`"
+FORMAT = model_file.ModelFormat(MODEL_KIND, MODEL_VERSION, Path("models") / "richtsfeld.npz",
+                                what="a richtsfeld relation model file", retrain_hint=RETRAIN_HINT)
+"""The file layout; the path is only a suggestion (the plugin reads ``$PBD_RICHTSFELD_MODEL`` or the default)."""
 
-DEFAULT_MODEL_PATH = Path(__file__).with_name("default_model.joblib")
+DEFAULT_MODEL_PATH = Path(__file__).with_name("default_model.npz")
 
 
 @dataclass(frozen=True)
@@ -68,17 +78,6 @@ def scale_odds(p: np.ndarray, factor: float) -> np.ndarray:
     """Probabilities with their odds multiplied by ``factor``."""
     odds = p / np.maximum(1.0 - p, 1e-12) * factor
     return odds / (1.0 + odds)
-
-
-class ConstantProbability:
-    """Stand-in classifier when the training data held one class only (e.g. no assembly positives)."""
-
-    def __init__(self, p_same: float):
-        self.p_same = float(p_same)
-
-    def predict_proba(self, features: np.ndarray) -> np.ndarray:
-        p = np.full(len(features), self.p_same)
-        return np.stack([1.0 - p, p], axis=1)
 
 
 def make_svm(c: float = 10.0, gamma: float | str = "scale", probability: bool = True, seed: int = 0):
@@ -148,66 +147,70 @@ class RelationModel:
         return scale_odds(p, clutter_factor(stats, len(features), patches)) if len(p) else p
 
     def save(self, path: str | Path) -> Path:
-        import joblib
-
+        """Write the model file (see the module docstring) atomically; returns its path. A fitted
+        scikit-learn pipeline is stored as the :class:`RbfSvm` that predicts the same."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        joblib.dump(
-            {
-                "format": FORMAT,
-                "version": MODEL_VERSION,
-                "structural_features": list(STRUCTURAL_FEATURES),
-                "assembly_features": list(ASSEMBLY_FEATURES),
-                "patch_params": asdict(self.patch_params),
-                "grid_params": asdict(self.grid_params),
-                "structural_stats": asdict(self.structural_stats),
-                "assembly_stats": asdict(self.assembly_stats),
-                "provenance": self.provenance,
-                "structural": self.structural,
-                "assembly": self.assembly,
-            },
-            path,
-            compress=3,
-        )
+        arrays, classifiers = {}, {}
+        for kind in ("structural", "assembly"):
+            classifiers[kind], kind_arrays = _classifier_arrays(getattr(self, kind))
+            arrays.update({f"{kind}.{name}": value for name, value in kind_arrays.items()})
+        header = {
+            "kind": MODEL_KIND,
+            "version": MODEL_VERSION,
+            **_trained_on(),
+            "patch_params": asdict(self.patch_params),
+            "grid_params": asdict(self.grid_params),
+            "structural_stats": asdict(self.structural_stats),
+            "assembly_stats": asdict(self.assembly_stats),
+            "classifiers": classifiers,
+            "provenance": self.provenance,
+        }
+        FORMAT.save(path, arrays, header)
         return path
 
 
-def load_model(path: str | Path = DEFAULT_MODEL_PATH) -> RelationModel:
-    """Read and check a model file; ModelError naming the file when it is missing, corrupt or mismatched."""
-    import joblib
+def _trained_on() -> dict:
+    return {"structural_features": list(STRUCTURAL_FEATURES), "assembly_features": list(ASSEMBLY_FEATURES)}
 
+
+def _classifier_arrays(classifier) -> tuple[str, dict]:
+    """(what the header calls it, its arrays) for one relation classifier."""
+    if isinstance(classifier, ConstantProbability):
+        return "constant", {"p_same": np.float64(classifier.p_same)}
+    svm = classifier if isinstance(classifier, RbfSvm) else from_sklearn(classifier)
+    return "rbf-svm", svm.to_arrays()
+
+
+def _classifier(kind: str, how: str, arrays: dict):
+    prefix = f"{kind}."
+    own = {name[len(prefix):]: value for name, value in arrays.items() if name.startswith(prefix)}
+    if how == "constant":
+        return ConstantProbability(float(own["p_same"]))
+    if how == "rbf-svm":
+        return RbfSvm.from_arrays(own)
+    raise ValueError(f"unknown {kind} classifier {how!r}")
+
+
+def load_model(path: str | Path = DEFAULT_MODEL_PATH) -> RelationModel:
+    """Read and check a model file; ModelError naming the file when it is missing, corrupt, pickled or
+    mismatched (another kind, version, or other features)."""
     path = Path(path)
-    if not path.is_file():
-        raise ModelError(str(path), "file not found (train one with `pbd segmenter train`)")
+    header, arrays = FORMAT.read(path, _trained_on())
     try:
-        data = joblib.load(path)
-    except Exception as exc:  # unpickling raises anything: EOFError, UnpicklingError, KeyError...
-        raise ModelError(str(path), f"corrupt or not a model file ({type(exc).__name__}: {exc})") from exc
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise ModelError(str(path), f"not a {FORMAT} model file")
-    if data.get("version") != MODEL_VERSION:
-        raise ModelError(
-            str(path),
-            f"model format version {data.get('version')}, this plugin reads version {MODEL_VERSION}; "
-            "retrain with `pbd segmenter train`",
-        )
-    for kind, expected in (("structural", STRUCTURAL_FEATURES), ("assembly", ASSEMBLY_FEATURES)):
-        got = tuple(data.get(f"{kind}_features", ()))
-        if got != tuple(expected):
-            raise ModelError(
-                str(path),
-                f"{kind} features {list(got)} differ from the plugin's {list(expected)}; "
-                "retrain with `pbd segmenter train`",
-            )
-    try:
+        classifiers = {kind: _classifier(kind, header["classifiers"][kind], arrays)
+                       for kind in ("structural", "assembly")}
+        for kind, names in (("structural", STRUCTURAL_FEATURES), ("assembly", ASSEMBLY_FEATURES)):
+            n = getattr(classifiers[kind], "n_features", len(names))
+            if n != len(names):
+                raise ValueError(f"the {kind} SVM has {n} features, the plugin computes {len(names)}")
         return RelationModel(
-            structural=data["structural"],
-            assembly=data["assembly"],
-            patch_params=PatchParams(**data["patch_params"]),
-            grid_params=GridParams(**data["grid_params"]),
-            structural_stats=PriorStats(**data["structural_stats"]),
-            assembly_stats=PriorStats(**data["assembly_stats"]),
-            provenance=dict(data.get("provenance", {})),
+            structural=classifiers["structural"],
+            assembly=classifiers["assembly"],
+            patch_params=PatchParams(**header["patch_params"]),
+            grid_params=GridParams(**header["grid_params"]),
+            structural_stats=PriorStats(**header["structural_stats"]),
+            assembly_stats=PriorStats(**header["assembly_stats"]),
+            provenance=dict(header.get("provenance", {})),
         )
-    except (KeyError, TypeError) as exc:
-        raise ModelError(str(path), f"incomplete model file ({type(exc).__name__}: {exc})") from exc
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelError(str(path), f"incomplete model file ({type(exc).__name__}: {exc}); {RETRAIN_HINT}") from exc

@@ -180,7 +180,7 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
         help=f"dataset directory (its learn/ folder, or the PCD files in it); repeatable; default ${mosd.ENV_VAR} "
         "or ../shared/data/mosd",
     )
-    parser.add_argument("--out", required=True, metavar="MODEL", help="model file to write (.joblib)")
+    parser.add_argument("--out", required=True, metavar="MODEL", help="model file to write (.npz)")
     parser.add_argument("--split", default="learn", help="sub-folder of each dataset to read (default learn)")
     parser.add_argument("--scenes", default="all", metavar="all|even|LIST", help="which scenes (default all)")
     parser.add_argument("--c", type=float, help="SVM C (with --gamma: skip the cross-validated search)")
