@@ -13,6 +13,11 @@ connection, so a crash, Ctrl-C or SIGKILL never loses a committed selection nor 
 a CLI run and the TUI can write to the same workspace at once (a writer waits up to the busy timeout for
 the other's transaction).
 
+A file that cannot be a store is refused with :class:`pbd.errors.StoreError` naming it and saying what
+to do, before anything is written to it: a directory, a file that is not an SQLite database, a damaged
+or truncated database, an SQLite database of some other program, a store of a newer schema, or one
+locked by another process for longer than the busy timeout. An empty or missing file becomes a new store.
+
 Pairwise vectors (the design's x_ij) are built in one place, :func:`pair_vectors`, used both for training
 rows here and for ranking (``plugins.rank_pairwise``), so training and inference preprocessing cannot
 drift apart. Algorithm 2 lives in the core, not in the ``pairwise`` plugin, because the store (core) must
@@ -31,6 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pbd.errors import StoreError
 from pbd.plugin_types import SelectionRecord
 
 WORKSPACE_ENV = "PBD_WORKSPACE"
@@ -50,8 +56,8 @@ SCHEMA_VERSION = 1
 BUSY_TIMEOUT_S = 10.0
 """How long a writer waits for another process's transaction before giving up."""
 
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS selections (
+_SCHEMA = ("""
+CREATE TABLE selections (
     id INTEGER PRIMARY KEY,
     created_at TEXT NOT NULL,
     program TEXT NOT NULL,
@@ -63,9 +69,14 @@ CREATE TABLE IF NOT EXISTS selections (
     metrics_json TEXT NOT NULL,
     n_candidates INTEGER NOT NULL CHECK (n_candidates >= 1),
     selected INTEGER NOT NULL CHECK (selected >= 0 AND selected < n_candidates)
-);
-CREATE INDEX IF NOT EXISTS selections_object ON selections (object_key);
-"""
+)""", "CREATE INDEX selections_object ON selections (object_key)")
+"""The statements that make a new store, run in one transaction."""
+_COLUMNS = frozenset({"id", "created_at", "program", "step_id", "source", "object_key", "landmark_json",
+                      "features_json", "metrics_json", "n_candidates", "selected"})
+
+MOVE_ASIDE = ("move it aside (`sqlite3 FILE .recover` may save its selections) and pbd starts a new, "
+              "empty store there, or point --workspace / $PBD_WORKSPACE at another folder")
+"""What to do about a store file that cannot be used."""
 
 
 def workspace_dir(explicit: str | os.PathLike | None = None) -> Path:
@@ -167,16 +178,44 @@ class PreferenceStore:
     """The selections of one workspace: ``PreferenceStore(path)`` opens (and creates) the database file."""
 
     def __init__(self, path: str | os.PathLike):
+        """Open the store at ``path``, creating it (and its folder) when the file is missing or empty;
+        StoreError when the file cannot be a store (module docstring), with nothing written to it."""
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.is_dir():
+            raise StoreError(str(self.path), "is a directory, not a preference database",
+                             "remove or rename that directory, or point --workspace / $PBD_WORKSPACE elsewhere")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StoreError(str(self.path), f"its folder cannot be made ({exc.strerror or exc})",
+                             "point --workspace / $PBD_WORKSPACE at a folder you can write") from exc
         with self._connect() as conn:
+            conn.execute("BEGIN IMMEDIATE")
+            self._check_or_create(conn)
+            conn.execute("COMMIT")
             conn.execute("PRAGMA journal_mode=WAL")
-            conn.executescript(_SCHEMA)
-            version = conn.execute("PRAGMA user_version").fetchone()[0]
-            if version == 0:
-                conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
-            elif version != SCHEMA_VERSION:
-                raise ValueError(f"{self.path}: preference store schema {version}, this version reads {SCHEMA_VERSION}")
+
+    def _check_or_create(self, conn: sqlite3.Connection) -> None:
+        """Inside the opening transaction: make the tables of a new (empty) database, accept this pbd's
+        store, refuse anything else."""
+        version = conn.execute("PRAGMA user_version").fetchone()[0]
+        tables = sorted(name for (name,) in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'"))
+        if version > SCHEMA_VERSION:
+            raise StoreError(str(self.path), f"was written by a newer pbd (store schema {version}; this pbd "
+                             f"reads schema {SCHEMA_VERSION})", "upgrade pbd to use it, or point --workspace / "
+                             "$PBD_WORKSPACE at another folder")
+        if not tables and version == 0:
+            for statement in _SCHEMA:
+                conn.execute(statement)
+            conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+            return
+        columns = {row[1] for row in conn.execute("PRAGMA table_info(selections)")}
+        if "selections" not in tables or not _COLUMNS <= columns:
+            raise StoreError(str(self.path), f"is an SQLite database but not a pbd preference store (its tables: "
+                             f"{', '.join(tables) or 'none'})", "point --workspace / $PBD_WORKSPACE at a pbd "
+                             "workspace, or move the file aside")
+        if version != SCHEMA_VERSION:  # a store whose creation was cut short between tables and version
+            conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
 
     @classmethod
     def for_workspace(cls, workspace: str | os.PathLike | None = None) -> "PreferenceStore":
@@ -223,15 +262,19 @@ class PreferenceStore:
             ).fetchall()
         out = []
         for sid, created, program, step, source, key, landmark, feats, mets, selected in rows:
-            record = SelectionRecord(
-                object_features=np.asarray(json.loads(feats), dtype=np.float64),
-                metrics=np.asarray(json.loads(mets), dtype=np.float64).reshape(-1, N_METRICS),
-                selected=int(selected),
-                landmark=json.loads(landmark),
-                source=source,
-                program=program,
-                step_id=step,
-            )
+            try:
+                record = SelectionRecord(
+                    object_features=np.asarray(json.loads(feats), dtype=np.float64),
+                    metrics=np.asarray(json.loads(mets), dtype=np.float64).reshape(-1, N_METRICS),
+                    selected=int(selected),
+                    landmark=json.loads(landmark),
+                    source=source,
+                    program=program,
+                    step_id=step,
+                )
+            except (TypeError, ValueError) as exc:  # a row edited by hand or by another program
+                raise StoreError(str(self.path), f"selection {sid} is damaged ({type(exc).__name__}: {exc})",
+                                 "delete that row with sqlite3, or " + MOVE_ASIDE) from exc
             out.append(StoredSelection(int(sid), created, key, record))
         return out
 
@@ -268,15 +311,23 @@ class PreferenceStore:
 
 
 class _Connection:
-    """A short-lived connection in autocommit mode (transactions are explicit), closed on exit.
+    """A short-lived connection in autocommit mode (transactions are explicit), closed on exit; any
+    SQLite error inside becomes a :class:`pbd.errors.StoreError` naming the file (:func:`_store_error`).
 
     Opening per operation keeps no lock between calls and works from any thread (the TUI's workers).
     """
 
     def __init__(self, path: Path):
-        self.conn = sqlite3.connect(path, timeout=BUSY_TIMEOUT_S, isolation_level=None)
-        self.conn.execute(f"PRAGMA busy_timeout={int(BUSY_TIMEOUT_S * 1000)}")
-        self.conn.execute("PRAGMA synchronous=FULL")
+        self.path = path
+        self.conn = None
+        try:
+            self.conn = sqlite3.connect(path, timeout=BUSY_TIMEOUT_S, isolation_level=None)
+            self.conn.execute(f"PRAGMA busy_timeout={int(BUSY_TIMEOUT_S * 1000)}")
+            self.conn.execute("PRAGMA synchronous=FULL")
+        except sqlite3.Error as exc:
+            if self.conn is not None:
+                self.conn.close()
+            raise _store_error(path, exc) from exc
 
     def __enter__(self) -> sqlite3.Connection:
         return self.conn
@@ -285,8 +336,31 @@ class _Connection:
         try:
             if self.conn.in_transaction:
                 self.conn.execute("ROLLBACK")
+        except sqlite3.Error:
+            if exc is None:
+                raise
         finally:
             self.conn.close()
+        if isinstance(exc, sqlite3.Error):
+            raise _store_error(self.path, exc) from exc
+
+
+def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
+    """The StoreError for an SQLite error on the store at ``path``: what it means and what to do."""
+    text = str(exc)
+    if "locked" in text or "busy" in text:
+        return StoreError(str(path), f"is locked by another process (waited {BUSY_TIMEOUT_S:g} s)",
+                          "try again when the other pbd (a CLI run or the TUI) has finished writing")
+    if "not a database" in text:
+        return StoreError(str(path), "is not an SQLite database", MOVE_ASIDE)
+    if "malformed" in text or "corrupt" in text:
+        return StoreError(str(path), "is damaged or truncated (SQLite: database disk image is malformed)",
+                          MOVE_ASIDE)
+    if "readonly" in text or "unable to open" in text:
+        return StoreError(str(path), f"cannot be written (SQLite: {text})",
+                          "check the file's and its folder's permissions, or point --workspace / "
+                          "$PBD_WORKSPACE at a folder you can write")
+    return StoreError(str(path), f"cannot be used (SQLite {type(exc).__name__}: {text})", MOVE_ASIDE)
 
 
 def _check_metrics(metrics: np.ndarray) -> np.ndarray:

@@ -14,9 +14,11 @@ import time
 import numpy as np
 import pytest
 
+from pbd.errors import StoreError
 from pbd.plugin_types import SelectionRecord
 from pbd.preferences import (
     FEATURE_NAMES,
+    SCHEMA_VERSION,
     PreferenceStore,
     object_key,
     pairwise_rows,
@@ -172,3 +174,87 @@ def test_two_processes_write_at_once(tmp_path):
     assert len(completed) >= 40 and {s.record.landmark["name"] for s in PreferenceStore(path).selections()} == {
         "10", "11"}, "both writers' selections are stored"
     assert len(ids) >= 40
+
+
+def _store_with_selections(path, n=200):
+    store = PreferenceStore(path)
+    for i in range(n):
+        store.add(record(selected=i % 3))
+    with sqlite3.connect(path) as conn:  # fold the WAL into the main file, as a closed store is
+        conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    return path.read_bytes()
+
+
+def _make_bad_store(kind, path):
+    """Write a store file of ``kind`` at ``path``; returns whether it is a file whose bytes must not change."""
+    if kind == "corrupt":
+        path.write_bytes(bytes(range(256)) * 16)
+    elif kind == "truncated":
+        data = _store_with_selections(path)
+        path.write_bytes(data[: len(data) // 2])
+        for suffix in ("-wal", "-shm"):
+            path.with_name(path.name + suffix).unlink(missing_ok=True)
+    elif kind == "directory":
+        path.mkdir()
+        return False
+    elif kind == "newer schema":
+        PreferenceStore(path)
+        with sqlite3.connect(path) as conn:
+            conn.execute(f"PRAGMA user_version={SCHEMA_VERSION + 1}")
+    elif kind == "foreign":
+        with sqlite3.connect(path) as conn:
+            conn.execute("CREATE TABLE photos (id INTEGER PRIMARY KEY, jpeg BLOB)")
+    return True
+
+
+@pytest.mark.parametrize("kind, problem, what_to_do", [
+    ("corrupt", "is not an SQLite database", "move it aside"),                    # random bytes
+    ("truncated", "is damaged or truncated", "move it aside"),                    # half of a real store
+    ("directory", "is a directory, not a preference database", "remove or rename"),
+    ("newer schema", f"newer pbd \\(store schema {SCHEMA_VERSION + 1}", "upgrade pbd"),
+    ("foreign", "not a pbd preference store \\(its tables: photos\\)", "point --workspace"),  # another program's db
+])
+def test_a_file_that_is_no_store_is_refused_naming_it_and_left_alone(tmp_path, kind, problem, what_to_do):
+    path = tmp_path / "preferences.sqlite"
+    check_bytes = _make_bad_store(kind, path)
+    before = path.read_bytes() if check_bytes else None
+    with pytest.raises(StoreError, match=problem) as info:
+        PreferenceStore(path).stats()
+    message = str(info.value)
+    assert message.startswith(f"preference store {path}: "), f"expected the error to name the file, got {message!r}"
+    assert what_to_do in message, f"expected the error to say what to do ({what_to_do!r}), got {message!r}"
+    if check_bytes:
+        assert path.read_bytes() == before, f"expected the {kind} file left exactly as it was"
+
+
+def test_an_empty_file_becomes_a_new_store(tmp_path):
+    path = tmp_path / "preferences.sqlite"
+    path.write_bytes(b"")
+    store = PreferenceStore(path)
+    store.add(record())
+    assert store.stats().selections == 1, "expected an empty file to be taken as a new, empty store"
+
+
+def test_a_damaged_row_is_refused_naming_it(tmp_path):
+    path = tmp_path / "preferences.sqlite"
+    store = PreferenceStore(path)
+    sid = store.add(record())
+    with sqlite3.connect(path) as conn:
+        conn.execute("UPDATE selections SET metrics_json = 'not json' WHERE id = ?", (sid,))
+    with pytest.raises(StoreError, match=f"selection {sid} is damaged"):
+        store.selections()
+
+
+def test_a_store_locked_too_long_is_a_store_error(tmp_path, monkeypatch):
+    path = tmp_path / "preferences.sqlite"
+    store = PreferenceStore(path)
+    monkeypatch.setattr("pbd.preferences.BUSY_TIMEOUT_S", 0.05)
+    blocker = sqlite3.connect(path, isolation_level=None)
+    blocker.execute("BEGIN IMMEDIATE")
+    try:
+        with pytest.raises(StoreError, match="is locked by another process"):
+            store.add(record())
+    finally:
+        blocker.execute("ROLLBACK")
+        blocker.close()
+    assert store.stats().selections == 0, "expected no selection stored by the refused add"
