@@ -163,9 +163,11 @@ def test_sigkill_mid_save_leaves_old_file_intact(tmp_path, point):
         child.wait()
     assert target.read_text() == OLD, f"expected the old file to be intact after SIGKILL at {point}"
     stale = _leftovers(tmp_path, {"prog.yaml", "marker"})
-    assert len(stale) == 1 and stale[0].startswith(".prog.yaml.") and stale[0].endswith(TEMP_SUFFIX), (
-        f"expected at most one hidden temporary file after SIGKILL, found {stale}"
+    assert len(stale) == 1 and stale[0].startswith(f".prog.yaml.{child.pid}.") and stale[0].endswith(TEMP_SUFFIX), (
+        f"expected one hidden temporary file named with the killed writer's PID after SIGKILL, found {stale}"
     )
+    atomic_write_text(target, "version: 2\n")
+    assert _leftovers(tmp_path, {"prog.yaml", "marker"}) == [], "expected the next save to remove the killed one's temp"
 
 
 @pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL (POSIX)")
@@ -190,3 +192,61 @@ def test_sigkill_at_a_random_moment_never_leaves_a_partial_file(tmp_path):
     assert data == OLD.encode() or data == b"N" * size, (
         f"expected the old file or the complete new one, found {len(data)} bytes"
     )
+
+
+def _dead_pid() -> int:
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def test_the_next_save_removes_stale_temporary_files_only(tmp_path):
+    target = tmp_path / "prog.yaml"
+    target.write_text(OLD)
+    dead, alive = _dead_pid(), os.getpid()
+    an_hour_ago = time.time() - 3600
+    files = {
+        f".prog.yaml.{dead}.0123abcd{TEMP_SUFFIX}": (None, False),        # its writer was killed: stale
+        f".other.bin.{dead}.89abcdef{TEMP_SUFFIX}": (None, False),        # another target's, same folder: stale
+        f".prog.yaml.{alive}.00000000{TEMP_SUFFIX}": (None, True),        # a live writer's, being written: kept
+        f".prog.yaml.{alive}.11111111{TEMP_SUFFIX}": (an_hour_ago, False),  # live PID, untouched for an hour: stale
+        f".prog.yaml.fedcba98{TEMP_SUFFIX}": (an_hour_ago, False),        # old name without PID, an hour old: stale
+        f".prog.yaml.76543210{TEMP_SUFFIX}": (None, True),                # old name without PID, fresh: kept
+        f"notes{TEMP_SUFFIX}": (an_hour_ago, True),                       # not one of ours: kept
+        f".prog.yaml{TEMP_SUFFIX}": (an_hour_ago, True),                  # no random part: not ours, kept
+    }
+    for name, (mtime, _) in files.items():
+        (tmp_path / name).write_bytes(b"x" * 1000)
+        if mtime is not None:
+            os.utime(tmp_path / name, (mtime, mtime))
+    looks_ours = tmp_path / f".dir.{dead}.22222222{TEMP_SUFFIX}"
+    looks_ours.mkdir()  # a directory with a temp-like name is never removed
+    atomic_write_text(target, "version: 2\n")
+    for name, (_, kept) in files.items():
+        assert (tmp_path / name).exists() == kept, f"expected {name} to be {'kept' if kept else 'removed'}"
+    assert looks_ours.is_dir(), "expected a directory with a temp-like name left alone"
+    assert target.read_text() == "version: 2\n", "expected the save itself to happen"
+
+
+def test_cleaning_never_fails_a_save(tmp_path, monkeypatch):
+    stale = tmp_path / f".f.txt.{_dead_pid()}.0123abcd{TEMP_SUFFIX}"
+    stale.write_text("x")
+    real_unlink = os.unlink
+
+    def refuse(path, *args, **kwargs):
+        if Path(path) == stale:
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_unlink(path, *args, **kwargs)
+
+    monkeypatch.setattr(os, "unlink", refuse)
+    atomic_write_text(tmp_path / "f.txt", "new")
+    assert (tmp_path / "f.txt").read_text() == "new", "expected the save to succeed although cleaning failed"
+    assert stale.exists(), "expected the file that could not be removed to stay"
+
+
+def test_remove_stale_temps_judges_age_by_the_given_time(tmp_path):
+    temp = tmp_path / f".f.txt.{os.getpid()}.0123abcd{TEMP_SUFFIX}"
+    temp.write_text("x")
+    assert atomic.remove_stale_temps(tmp_path) == [], "expected a fresh temp of a live process kept"
+    later = time.time() + atomic.STALE_AFTER_S + 1
+    assert atomic.remove_stale_temps(tmp_path, now_s=later) == [temp], "expected it removed once stale"
