@@ -210,7 +210,7 @@ def tiny_model(n_features=DEFAULT_FEATURES.n_features, seed=0):
 
 
 def test_a_saved_model_loads_back(tmp_path):
-    path = tmp_path / "agile.joblib"
+    path = tmp_path / "agile.npz"
     save_model(path, tiny_model(), make_header(n_rows=4))
     loaded = load_model(path)
     assert loaded.header["kind"] == "pbd.agile-grasp-classifier" and loaded.header["n_features"] == 432
@@ -220,7 +220,7 @@ def test_a_saved_model_loads_back(tmp_path):
 @pytest.mark.parametrize(
     "change, message",
     [
-        ({"version": 99}, "version is 99 but this pbd needs 1"),  # a newer format
+        ({"version": 99}, "version is 99 but this pbd needs 2"),  # a newer format
         ({"kind": "pbd.pairwise-grasp-preference"}, "kind is 'pbd.pairwise-grasp-preference'"),  # another model
         ({"n_features": 100}, "n_features is 100 but this pbd needs 432"),
         # trained on other grasp images (0.12 m across): the features mean something else
@@ -228,7 +228,7 @@ def test_a_saved_model_loads_back(tmp_path):
     ],
 )
 def test_a_mismatched_model_is_refused_naming_the_file(tmp_path, change, message):
-    path = tmp_path / "agile.joblib"
+    path = tmp_path / "agile.npz"
     save_model(path, tiny_model(), {**make_header(), **change})
     with pytest.raises(ModelError, match=message) as info:
         load_model(path)
@@ -237,7 +237,7 @@ def test_a_mismatched_model_is_refused_naming_the_file(tmp_path, change, message
 
 
 def test_a_model_whose_arrays_do_not_fit_its_header_is_refused(tmp_path):
-    path = tmp_path / "agile.joblib"
+    path = tmp_path / "agile.npz"
     save_model(path, tiny_model(n_features=50), make_header())
     with pytest.raises(ModelError, match="support vectors have 50 features"):
         load_model(path)
@@ -247,11 +247,12 @@ def test_a_model_whose_arrays_do_not_fit_its_header_is_refused(tmp_path):
     "content, message",
     [
         (None, "does not exist"),  # missing
-        (b"not a joblib file at all", "is not a readable joblib model"),  # corrupt
+        (b"not a model file at all", "is not an agile model file \\(not an .npz archive\\)"),  # corrupt
+        (b"\x80\x04\x95 a pickle", "is a pickled \\(joblib\\) model file"),  # an older pbd's pickle: never loaded
     ],
 )
 def test_a_missing_or_corrupt_model_is_refused(tmp_path, content, message):
-    path = tmp_path / "agile.joblib"
+    path = tmp_path / "agile.npz"
     if content is not None:
         path.write_bytes(content)
     with pytest.raises(ModelError, match=message) as info:
@@ -327,9 +328,25 @@ def test_an_empty_cloud_ranks_by_pointwise_and_says_so():
 def test_a_model_trained_in_the_workspace_takes_over_from_the_default(tmp_path):
     ranker = AgileRanker(workspace=tmp_path)
     assert ranker.model_path == DEFAULT_MODEL_PATH
-    save_model(tmp_path / "models" / "agile.joblib", tiny_model(), make_header())
-    assert ranker.model_path == tmp_path / "models" / "agile.joblib"
+    save_model(tmp_path / "models" / "agile.npz", tiny_model(), make_header())
+    assert ranker.model_path == tmp_path / "models" / "agile.npz"
     assert ranker.model().svm.support_vectors.shape == (4, 432)
+
+
+def test_an_old_pickled_workspace_model_is_refused_not_replaced_by_the_default(tmp_path):
+    legacy = tmp_path / "models" / "agile.joblib"
+    legacy.parent.mkdir()
+    legacy.write_bytes(b"\x80\x04 an older pbd's joblib pickle")
+    with pytest.raises(ModelError, match="no longer loads pickles.*pbd ranker train --ranker agile") as info:
+        AgileRanker(workspace=tmp_path).rank(synthetic_context(3))
+    assert str(legacy) in str(info.value), "expected the error to name the old file"
+
+
+def test_the_shipped_default_model_is_an_npz_that_loads():
+    model = load_model(DEFAULT_MODEL_PATH)
+    assert DEFAULT_MODEL_PATH.suffix == ".npz" and model.header["version"] == 2, "expected the .npz layout"
+    assert model.svm.support_vectors.shape == (924, 432), "expected the trained model of docs/ranking.md"
+    assert model.header["svm"]["platt_a"] == model.svm.prob_a, "expected header and arrays of one model"
 
 
 # ----- training from a label file -------------------------------------------------------------------
@@ -371,10 +388,10 @@ def test_training_from_labels_writes_a_model_that_ranks_successes_first(tmp_path
     assert any("fold" in s for s in steps), "progress is reported per fold"
     rows = dict(report.rows_for_display())
     assert "balanced accuracy" in rows
-    model = load_model(tmp_path / "models" / "agile.joblib")
+    model = load_model(tmp_path / "models" / "agile.npz")
     assert model.header["n_rows"] == 96 and model.header["labels_sha256"]
     ranker = AgileRanker(workspace=tmp_path)
-    assert ranker.model_path == tmp_path / "models" / "agile.joblib"
+    assert ranker.model_path == tmp_path / "models" / "agile.npz"
     context = synthetic_context(0)
     good = Grasp(np.array([0.7, 0.0, 0.79]), np.eye(3))
     beside = Grasp(np.array([0.7, 0.07, 0.79]), np.eye(3))

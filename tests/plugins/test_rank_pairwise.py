@@ -8,12 +8,13 @@ import pytest
 import plugins.rank_pairwise as rank_pairwise
 import pbd.plugins
 from bench.rank import bench as bench_rank
-from pbd.errors import ModelError
+from pbd.errors import ModelError, StoreError
 from pbd.plugin_types import RankingContext, SelectionRecord
 from pbd.plugins import PluginRegistry, make_manager
 from pbd.preferences import PreferenceStore
 from plugins.rank_pairwise import FALLBACK_WARNING, PairwiseRanker
-from plugins.rank_pairwise.model_file import load_model, make_header, model_path, save_model
+from plugins.rank_pairwise.forest import TreeForest
+from plugins.rank_pairwise.model_file import FORMAT, load_model, make_header, model_path, save_model
 from plugins.rank_pairwise.voting import ordered_pairs, pointwise_costs, vote_ranking
 
 
@@ -134,7 +135,6 @@ def _trained_classifier():
     ({"feature_names": ["x"] * 11}, "feature_names"),          # trained on other features
     ({"n_features": 12, "feature_names": ["x"] * 12}, "n_features"),  # another feature count
     ({"kind": "agile-svm"}, "kind"),                           # some other model
-    ({"sklearn_version": "0.1"}, "sklearn_version"),           # pickled by another scikit-learn
 ])
 def test_mismatched_model_is_refused(tmp_path, change, named):
     path = model_path(tmp_path)
@@ -147,9 +147,53 @@ def test_mismatched_model_is_refused(tmp_path, change, named):
 def test_unreadable_model_is_refused(tmp_path):
     path = model_path(tmp_path)
     path.parent.mkdir(parents=True)
-    path.write_bytes(b"not a joblib file")
-    with pytest.raises(ModelError, match="not a readable joblib model"):
+    path.write_bytes(b"not a model file")
+    with pytest.raises(ModelError, match="is not a pairwise model file \\(not an .npz archive\\)"):
         load_model(path)
+
+
+def test_a_model_from_another_scikit_learn_loads(tmp_path):
+    # the file holds tree arrays, not a pickle: the scikit-learn that fitted it does not matter
+    path = model_path(tmp_path)
+    save_model(path, _trained_classifier(), {**make_header(20), "sklearn_version": "0.1"})
+    assert load_model(path).classifier.n_trees == 50, "expected the 50 trees back"
+
+
+def test_an_old_pickled_workspace_model_is_refused_with_what_to_do(tmp_path):
+    legacy = tmp_path / "models" / "pairwise.joblib"
+    legacy.parent.mkdir()
+    legacy.write_bytes(b"\x80\x04 an older pbd's joblib pickle")
+    with pytest.raises(ModelError, match="no longer loads pickles.*retrain with `pbd ranker train`") as info:
+        PairwiseRanker(tmp_path).rank(context(np.random.default_rng(1).random((4, 5))))
+    assert str(legacy) in str(info.value), "expected the error to name the old file"
+
+
+def test_a_forest_whose_arrays_make_no_trees_is_refused(tmp_path):
+    path = model_path(tmp_path)
+    arrays = TreeForest.from_sklearn(_trained_classifier()).to_arrays()
+    arrays["children_left"] = arrays["children_left"] + 10_000  # children outside their trees
+    FORMAT.save(path, arrays, make_header(20))
+    with pytest.raises(ModelError, match="holds no usable forest .*points outside its tree"):
+        load_model(path)
+
+
+@pytest.mark.parametrize("n_rows, n_trees_seed", [
+    (30, 0),    # small trees
+    (400, 1),   # deep trees on noisy labels
+])
+def test_the_array_forest_predicts_exactly_as_scikit_learn(n_rows, n_trees_seed):
+    from plugins.rank_pairwise.training import fit_forest
+
+    rng = np.random.default_rng(n_trees_seed)
+    X = rng.normal(size=(n_rows, 11))
+    y = (X[:, 6] + X[:, 0] * 0.5 + rng.normal(scale=0.7, size=n_rows) > 0).astype(int)
+    forest = fit_forest(X, y, seed=n_trees_seed)
+    ours = TreeForest.from_arrays(TreeForest.from_sklearn(forest).to_arrays())
+    probe = np.concatenate([rng.normal(scale=3.0, size=(3000, 11)), X,
+                            X + rng.choice([-1e-7, 0.0, 1e-7], size=X.shape)])  # also right at the thresholds
+    assert np.array_equal(ours.predict_proba(probe), forest.predict_proba(probe)), (
+        "expected predict_proba equal to scikit-learn's, bit for bit")
+    assert ours.classes_.tolist() == forest.classes_.tolist()
 
 
 def test_pbd_grasp_selected_stores_in_the_workspace(tmp_path, monkeypatch):
@@ -197,6 +241,24 @@ def test_train_and_stats_commands(tmp_path, cli, capsys):
     assert cli("ranker", "stats", "--workspace", str(tmp_path)) == 0
     out = capsys.readouterr().out
     assert "12" in out and "120" in out and "trained" in out, out
+
+
+@pytest.mark.parametrize("command", ["stats", "train"])
+def test_a_corrupt_store_is_a_clear_error_in_the_commands(tmp_path, cli, capsys, command):
+    store = tmp_path / "preferences.sqlite"
+    store.write_bytes(b"this is not a database, but it is long enough to look like a file" * 20)
+    assert cli("ranker", command, "--workspace", str(tmp_path)) == 1, "expected the command to fail"
+    err = capsys.readouterr().err
+    assert f"preference store {store}: is not an SQLite database" in err.replace("\n", ""), err
+    assert "Traceback" not in err, "expected a located error, not a traceback"
+
+
+def test_a_store_that_is_a_directory_is_a_store_error_in_pbd_grasp_selected(tmp_path, monkeypatch):
+    monkeypatch.setenv("PBD_WORKSPACE", str(tmp_path))
+    (tmp_path / "preferences.sqlite").mkdir()
+    rec = SelectionRecord(FEATURES, np.random.default_rng(2).random((5, 5)), 3, {"name": "mug"}, "user", "p", "s")
+    with pytest.raises(StoreError, match="is a directory"):
+        registry().hook.pbd_grasp_selected(record=rec)
 
 
 def test_training_on_an_empty_store_fails_clearly(tmp_path, cli, capsys):
