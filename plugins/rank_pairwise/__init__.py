@@ -2,7 +2,7 @@
 
 Every selection (``pbd_grasp_selected``) goes into the workspace's preference store
 (:mod:`pbd.preferences`); ``pbd ranker train`` fits a 50-tree random forest on the pairwise rows the
-selections yield (Algorithm 2) and writes ``models/pairwise.joblib``; the ranker orders candidates by
+selections yield (Algorithm 2) and writes ``models/pairwise.npz``; the ranker orders candidates by
 the forest's votes over all ordered pairs (Algorithm 1). Without a model it ranks by pointwise score and
 says so in ``Ranking.warnings``. Set ``PBD_PAIRWISE_AUTOTRAIN=1`` to retrain after every selection.
 

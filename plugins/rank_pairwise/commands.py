@@ -87,11 +87,11 @@ def stats_command(args) -> int:
         table.add_row("first / last", f"{stats.first_at} / {stats.last_at}")
     console.print(table)
     from pbd.errors import ModelError
-    from plugins.rank_pairwise.model_file import load_model, model_path
+    from plugins.rank_pairwise.model_file import load_model, model_path, trained_model_path
 
     mp = model_path(args.workspace)
     try:
-        if mp.exists():
+        if trained_model_path(args.workspace) is not None:  # ModelError for an older pbd's pickled model
             header = load_model(mp).header
             console.print(f"pairwise model {mp}: trained {header['trained_at']} on {header['n_rows']} rows")
         else:

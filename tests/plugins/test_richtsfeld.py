@@ -182,35 +182,86 @@ def test_clutter_factor_only_ever_lowers_the_odds():
 
 
 def test_missing_model_file_is_a_model_error_naming_it(tmp_path):
-    path = tmp_path / "nope.joblib"
-    with pytest.raises(ModelError, match="nope.joblib: file not found"):
+    path = tmp_path / "nope.npz"
+    with pytest.raises(ModelError, match="nope.npz: does not exist; retrain with `pbd segmenter train"):
         load_model(path)
-    with pytest.raises(ModelError, match="nope.joblib"):
+    with pytest.raises(ModelError, match="nope.npz"):
         RichtsfeldSegmenter(path).segment(scene("one box"))
 
 
-def test_corrupt_model_file_is_a_model_error_naming_it(tmp_path):
-    path = tmp_path / "broken.joblib"
-    path.write_bytes(b"\x80\x04 this is not a pickle")
-    with pytest.raises(ModelError, match="broken.joblib: corrupt or not a model file"):
+@pytest.mark.parametrize("name, content, message", [
+    ("broken.npz", b"PK\x03\x04 a damaged archive", "broken.npz: is a damaged .npz archive"),
+    ("old.joblib", b"\x80\x04 an older pbd's pickle", "old.joblib: is a pickled \\(joblib\\) model file"),
+    ("other.npz", b"some text", "other.npz: is not a richtsfeld relation model file"),
+])
+def test_corrupt_or_pickled_model_file_is_a_model_error_naming_it(tmp_path, name, content, message):
+    path = tmp_path / name
+    path.write_bytes(content)
+    with pytest.raises(ModelError, match=message):
         load_model(path)
 
 
-def test_model_with_other_features_or_version_is_refused(tmp_path):
-    import joblib
+def _resave(tmp_path, name, change_header=None, change_arrays=None):
+    """The default model written again with its header or arrays changed."""
+    from pbd.model_file import HEADER_KEY
+    from plugins.segment_richtsfeld.svm_model import FORMAT, _trained_on
 
-    good = joblib.load(DEFAULT_MODEL_PATH)
-    cases = {
-        "features.joblib": {**good, "structural_features": good["structural_features"][:-1]},  # a feature less
-        "version.joblib": {**good, "version": good["version"] + 1},  # a newer format
-        "other.joblib": {"something": "else"},  # not our model at all
+    header, arrays = FORMAT.read(DEFAULT_MODEL_PATH, _trained_on())
+    header.update(change_header or {})
+    arrays.update(change_arrays or {})
+    assert HEADER_KEY not in arrays
+    FORMAT.save(tmp_path / name, arrays, header)
+    return tmp_path / name
+
+
+def test_model_with_other_features_or_version_is_refused(tmp_path):
+    good = load_model()
+    cases = {  # name: (header change, array change, expected message)
+        "features.npz": ({"structural_features": list(STRUCTURAL_FEATURES)[:-1]}, None, "structural_features is"),
+        "version.npz": ({"version": 99}, None, "version is 99 but this pbd needs 3"),
+        "other.npz": ({"kind": "something-else"}, None, "kind is 'something-else'"),
+        "arrays.npz": (None, {"assembly.support_vectors": good.assembly.support_vectors[:, :3]},
+                       "incomplete model file"),  # arrays that do not fit the features
     }
-    expected = {"features.joblib": "differ from the plugin", "version.joblib": "model format version", "other.joblib": "not a"}
-    for name, content in cases.items():
-        joblib.dump(content, tmp_path / name)
-        with pytest.raises(ModelError, match=expected[name]) as info:
-            load_model(tmp_path / name)
+    for name, (header, arrays, message) in cases.items():
+        path = _resave(tmp_path, name, header, arrays)
+        with pytest.raises(ModelError, match=message) as info:
+            load_model(path)
         assert name in str(info.value), f"{name}: the error should name the file"
+
+
+def test_array_classifiers_predict_what_the_fitted_pipelines_do():
+    # fitted here on synthetic relations (two classes, overlapping): the numpy evaluation of the scaler,
+    # the RBF SVM and Platt's sigmoid against scikit-learn's predict_proba and decision_function
+    from plugins.segment_richtsfeld.rbf_svm import from_sklearn
+    from plugins.segment_richtsfeld.svm_model import fit_classifier
+
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(300, len(STRUCTURAL_FEATURES))) * rng.uniform(0.1, 5.0, len(STRUCTURAL_FEATURES))
+    y = (X[:, 0] + X[:, 3] + rng.normal(scale=2.0, size=300) > 0).astype(int)
+    for c, gamma in ((1.0, 0.05), (10.0, "scale")):
+        pipeline = fit_classifier(X, y, c, gamma)
+        ours = from_sklearn(pipeline)
+        probe = np.concatenate([X, rng.normal(scale=10.0, size=(2000, X.shape[1]))])  # also beyond the clip range
+        svc = pipeline.steps[-1][1].calibrated_classifiers_[0].estimator
+        decision = svc.decision_function(pipeline.steps[0][1].transform(probe))
+        assert np.abs(ours.decision_function(probe) - decision).max() < 1e-9, "expected equal decision values"
+        assert np.abs(ours.predict_proba(probe) - pipeline.predict_proba(probe)).max() < 1e-9, (
+            f"expected equal probabilities (C={c}, gamma={gamma})")
+
+
+def test_a_model_saved_from_pipelines_loads_as_arrays_with_the_same_probabilities(tmp_path):
+    from plugins.segment_richtsfeld.svm_model import ConstantProbability, fit_classifier
+
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(120, len(STRUCTURAL_FEATURES)))
+    pipeline = fit_classifier(X, (X[:, 1] > 0).astype(int), 10.0, 0.2)
+    A = rng.normal(size=(50, len(ASSEMBLY_FEATURES)))
+    model = RelationModel(pipeline, ConstantProbability(0.0), provenance={"scenes": ["synthetic"]})
+    loaded = load_model(model.save(tmp_path / "mine.npz"))
+    assert np.abs(loaded.probabilities("structural", X, 40) - model.probabilities("structural", X, 40)).max() < 1e-9
+    assert np.array_equal(loaded.probabilities("assembly", A, 40), np.zeros(50)), "expected the constant kept"
+    assert loaded.provenance == {"scenes": ["synthetic"]}
 
 
 def test_default_model_ships_with_provenance():
@@ -220,6 +271,8 @@ def test_default_model_ships_with_provenance():
         assert key in model.provenance, f"default model lacks provenance {key!r}"
     assert len(STRUCTURAL_FEATURES) and len(ASSEMBLY_FEATURES)
     assert DEFAULT_MODEL_PATH.stat().st_size < 2_000_000, "the shipped model should stay small"
+    assert DEFAULT_MODEL_PATH.suffix == ".npz" and model.structural.support_vectors.shape == (30, 16), (
+        "expected the default model of docs/segmentation.md as arrays")
 
 
 def _train_args(*argv: str) -> argparse.Namespace:
@@ -231,7 +284,7 @@ def _train_args(*argv: str) -> argparse.Namespace:
 
 @needs_mosd
 def test_train_command_on_two_mosd_scenes(tmp_path, capsys):
-    out = tmp_path / "model.joblib"
+    out = tmp_path / "model.npz"
     args = _train_args("--dataset", str(MOSD), "--scenes", "learn0,learn40", "--out", str(out), "--c", "10", "--gamma", "0.2")
     assert args.func(args) == 0
     model = load_model(out)
@@ -243,15 +296,15 @@ def test_train_command_on_two_mosd_scenes(tmp_path, capsys):
 
 
 def test_train_command_with_a_missing_dataset_names_the_path(tmp_path):
-    args = _train_args("--dataset", str(tmp_path / "absent"), "--out", str(tmp_path / "m.joblib"))
+    args = _train_args("--dataset", str(tmp_path / "absent"), "--out", str(tmp_path / "m.npz"))
     with pytest.raises(DatasetError, match="absent: directory not found"):
         args.func(args)
 
 
 def test_model_file_can_be_chosen_by_environment_variable(monkeypatch, tmp_path):
-    monkeypatch.setenv(richtsfeld.MODEL_ENV_VAR, str(tmp_path / "mine.joblib"))
+    monkeypatch.setenv(richtsfeld.MODEL_ENV_VAR, str(tmp_path / "mine.npz"))
     (seg,) = richtsfeld.pbd_segmenters()
-    with pytest.raises(ModelError, match="mine.joblib: file not found"):
+    with pytest.raises(ModelError, match="mine.npz: does not exist"):
         seg.segment(scene("one box"))
 
 
@@ -260,7 +313,7 @@ def test_plugin_registers_the_segmenter_and_the_train_command():
     assert registry.names("segmenter") == ["richtsfeld"]
     seg = registry.get("segmenter", "richtsfeld")
     assert seg.name == "richtsfeld" and seg.version
-    args = _train_args("--out", "m.joblib")
+    args = _train_args("--out", "m.npz")
     assert args.func.__name__ == "run_train"
 
 
