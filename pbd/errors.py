@@ -369,3 +369,18 @@ class SettingsChanged(PbdError):
     def message(self) -> str:
         changes = ", ".join(f"{name}: {old!r} there, {new!r} now" for name, (old, new) in self.changed.items())
         return f"{self.folder} holds {self.what} made with other settings ({changes}); {self.remedy}"
+
+
+@dataclass
+class StoreError(PbdError):
+    """A workspace store (the preference database) that cannot be used: corrupt, truncated, not a
+    database, a directory, made by another program, or of a newer schema. Says what to do about it."""
+
+    path: str
+    problem: str
+    """What is wrong with the file, e.g. 'is not an SQLite database'."""
+    what_to_do: str
+    """How the user gets going again, e.g. 'move it away; pbd then starts a new, empty store'."""
+
+    def message(self) -> str:
+        return f"preference store {self.path}: {self.problem}; {self.what_to_do}"

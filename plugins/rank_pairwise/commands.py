@@ -15,7 +15,7 @@ from pbd.errors import ModelError, PluginNotFound
 from pbd.plugin_types import TrainableRanker
 from pbd.plugins import PluginRegistry, default_registry
 from pbd.preferences import PreferenceStore, store_path
-from plugins.rank_pairwise.model_file import load_model, model_path
+from plugins.rank_pairwise.model_file import load_model, model_path, trained_model_path
 
 console = Console(highlight=False)
 
@@ -87,7 +87,7 @@ def stats_command(args) -> int:
     console.print(table)
     mp = model_path(args.workspace)
     try:
-        if mp.exists():
+        if trained_model_path(args.workspace) is not None:  # ModelError for an older pbd's pickled model
             header = load_model(mp).header
             console.print(f"pairwise model {mp}: trained {header['trained_at']} on {header['n_rows']} rows")
         else:
