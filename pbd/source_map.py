@@ -5,12 +5,16 @@ plain Python data (dicts in the file's key order, lists, scalars) together with 
 from every *path* to the ``(line, column)`` of its node, 1-based. A path is a tuple of keys and
 indices from the top: ``("steps", 2, "object", "dimensions_m", 1)``.
 
-Problems found while reading (syntax errors, duplicate keys, keys that are not plain names) come
-back as :class:`pbd.errors.ProgramError` values; nothing is raised.
+Problems found while reading (syntax errors, duplicate keys, keys that are not plain names, a
+control character, a value PyYAML cannot build) come back as :class:`pbd.errors.ProgramError`
+values; nothing is raised. Reading does bounded work: nesting deeper than :data:`MAX_DEPTH` and
+aliases or merge keys expanding to more than :data:`MAX_ALIAS_NODES` nodes stop it with a located
+error, so a small hostile file cannot take minutes, gigabytes or the interpreter's stack.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,6 +24,12 @@ from pbd.errors import ProgramError
 
 Path = tuple[str | int, ...]
 Position = tuple[int, int]
+
+MAX_DEPTH = 50
+"""Deepest nesting of lists and mappings read, counted from the top (a program nests 6 deep)."""
+MAX_ALIAS_NODES = 10_000
+"""Most nodes that YAML aliases (``*name``) and merge keys (``<<``) may add to the data by repeating a
+part of the file; a few aliases in a program add tens, an "alias bomb" billions."""
 
 
 @dataclass
@@ -77,28 +87,86 @@ def _position(node: yaml.Node) -> Position:
 
 
 _EMPTY = object()
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+_NON_PRINTABLE = re.compile("[^\x09\x0a\x0d\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+"""The characters YAML does not allow in a file (as PyYAML's reader checks them)."""
+_LINE_BREAK = re.compile("\r\n|[\n\r\x85\u2028\u2029]")
+"""What YAML counts as a line break, for the position of a control character."""
+
+
+class _Refused(Exception):
+    """Reading stops: the file asks for more work than a program may (too deep, too many aliases)."""
+
+    def __init__(self, path: Path, position: Position | None, problem: str):
+        self.path, self.position, self.problem = path, position, problem
 
 
 def read_yaml(text: str, file: str = "<string>") -> tuple[Any, SourceMap, list[tuple[Path, ProgramError]]]:
     """Parse ``text``; returns (data, positions, problems), each problem with the path it is in.
 
     ``data`` is the empty marker (see :func:`is_empty`) for a file without a document, and None when
-    the text is not YAML at all (then ``problems`` says why)."""
+    the text is not YAML at all, or asks for more work than :data:`MAX_DEPTH` and
+    :data:`MAX_ALIAS_NODES` allow (then ``problems`` says why and where)."""
     positions = SourceMap(file)
-    loader = yaml.SafeLoader(text)
+    if (control := _control_character(text, file)) is not None:
+        return None, positions, [((), control)]
+    loader = None
     try:
+        loader = _BoundedLoader(text)
         node = loader.get_single_node()
         if node is None:
             return _EMPTY, positions, []
         builder = _Builder(loader, positions)
         data = builder.build(node, ())
         return data, positions, builder.problems
+    except _Refused as exc:
+        line, column = exc.position or (None, None)
+        return None, positions, [(exc.path, ProgramError(exc.problem, file=file, line=line, column=column))]
     except yaml.MarkedYAMLError as exc:
         return None, positions, [((), _syntax_error(exc, file))]
-    except yaml.YAMLError as exc:  # a reader error without a mark (e.g. a control character)
+    except yaml.YAMLError as exc:  # a reader error without a mark
         return None, positions, [((), ProgramError(f"not valid YAML: {exc}", file=file))]
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
+
+
+def _control_character(text: str, file: str) -> ProgramError | None:
+    """The first character YAML does not allow (a NUL, a control character), located; None if none."""
+    found = _NON_PRINTABLE.search(text)
+    if found is None:
+        return None
+    start = found.start()
+    breaks = list(_LINE_BREAK.finditer(text, 0, start))
+    line_start = breaks[-1].end() if breaks else 0
+    more = len(_NON_PRINTABLE.findall(text)) - 1
+    problem = f"control character U+{ord(found.group()):04X} is not allowed in YAML"
+    if more:
+        problem += f" ({more} more after it)"
+    return ProgramError(problem, file=file, line=len(breaks) + 1, column=start - line_start + 1)
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing nesting deeper than :data:`MAX_DEPTH` while it composes (its
+    composer recurses once per level, so a deep file would otherwise raise RecursionError)."""
+
+    def __init__(self, text: str):
+        super().__init__(text)
+        self._depth = 0
+
+    def compose_node(self, parent, index):
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                mark = self.peek_event().start_mark
+                raise _Refused((), (mark.line + 1, mark.column + 1), _too_deep())
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+def _too_deep() -> str:
+    return f"nested deeper than {MAX_DEPTH} levels (a program needs at most 6)"
 
 
 def is_empty(data: Any) -> bool:
@@ -119,58 +187,105 @@ def _syntax_error(exc: yaml.MarkedYAMLError, file: str) -> ProgramError:
 
 
 class _Builder:
-    """Turns composed nodes into plain data, recording positions and problems on the way."""
+    """Turns composed nodes into plain data, recording positions and problems on the way.
+
+    A node built a second time (reached again through an alias) costs from :data:`MAX_ALIAS_NODES`,
+    and so does each entry a merge key pulls in; a path deeper than :data:`MAX_DEPTH` is refused.
+    Both raise :class:`_Refused`."""
 
     def __init__(self, loader: yaml.SafeLoader, positions: SourceMap):
         self.loader = loader
         self.positions = positions
         self.problems: list[tuple[Path, ProgramError]] = []
         self._open: set[int] = set()  # nodes being built, to catch recursive aliases
+        self._built: set[int] = set()  # nodes built at least once
+        self._merged: dict[int, list[tuple[str, yaml.Node, yaml.Node]]] = {}  # a mapping's entries, merges resolved
+        self._spent = 0  # nodes repeated through aliases and merges so far
 
     def build(self, node: yaml.Node, path: Path) -> Any:
         self.positions.values.setdefault(path, _position(node))
+        if len(path) > MAX_DEPTH:
+            raise _Refused(path, _position(node), _too_deep())
         if id(node) in self._open:
             self.problems.append((path, self.positions.error(path, "a YAML alias refers to its own ancestor")))
             return None
+        if id(node) in self._built:
+            self._spend(1, node, path)
+        self._built.add(id(node))
         self._open.add(id(node))
         try:
             if isinstance(node, yaml.MappingNode):
                 return self._mapping(node, path)
             if isinstance(node, yaml.SequenceNode):
                 return [self.build(item, path + (i,)) for i, item in enumerate(node.value)]
-            return self.loader.construct_object(node, deep=True)
+            return self._scalar(node, path)
         finally:
             self._open.discard(id(node))
+
+    def _spend(self, count: int, node: yaml.Node, path: Path) -> None:
+        self._spent += count
+        if self._spent > MAX_ALIAS_NODES:
+            problem = (
+                f"YAML aliases and merge keys here repeat more than {MAX_ALIAS_NODES} nodes; "
+                "write the repeated parts out, or use fewer aliases"
+            )
+            raise _Refused(path, _position(node), problem)
+
+    def _scalar(self, node: yaml.Node, path: Path) -> Any:
+        try:
+            return self.loader.construct_object(node, deep=True)
+        except (ValueError, OverflowError) as exc:  # e.g. a date 2024-13-45, an integer of 5000 digits
+            self.problems.append((path, self.positions.error(path, f"cannot read this value: {exc}", value=node.value)))
+            return None
 
     def _mapping(self, node: yaml.MappingNode, path: Path) -> dict[str, Any]:
         if node.flow_style:
             self.positions.flow.add(path)
         first_line: dict[str, int] = {}
         for key_node, _ in node.value:  # duplicates among the keys written here (before '<<' merges)
-            key = self._key(key_node)
-            if key is None or key == "<<":
+            key = self._key(key_node, report=True, path=path)
+            if key is None or key_node.tag == _MERGE_TAG:
                 continue
             if key in first_line:
                 problem = f"duplicate key in one mapping (first at line {first_line[key]})"
                 self._report_at(key_node, path, problem, value=key)
             else:
                 first_line[key] = _position(key_node)[0]
-        self.loader.flatten_mapping(node)  # resolves '<<' merge keys; explicit keys win
-        out: dict[str, Any] = {}
-        seen: set[str] = set()
-        for key_node, value_node in reversed(node.value):  # the last entry of a key wins, as in PyYAML
-            key = self._key(key_node, report=True, path=path)
-            if key is None or key in seen:
-                continue
-            seen.add(key)
-            self.positions.keys[path + (key,)] = _position(key_node)
-            out[key] = value_node
         ordered = {}
-        for key_node, _ in node.value:  # rebuild in the file's order
-            key = self._key(key_node)
-            if key in out and key not in ordered:
-                ordered[key] = self.build(out[key], path + (key,))
+        for key, key_node, value_node in self._entries(node, path, 0):
+            self.positions.keys[path + (key,)] = _position(key_node)
+            ordered[key] = self.build(value_node, path + (key,))
         return ordered
+
+    def _entries(self, node: yaml.MappingNode, path: Path, depth: int) -> list[tuple[str, yaml.Node, yaml.Node]]:
+        """The entries of a mapping with its '<<' merges resolved as PyYAML does (the last '<<' key;
+        of a list of mappings, the earlier wins; an explicit key wins over a merged one): in the order
+        each key first appears, merged keys first, with the value of its last appearance."""
+        if id(node) in self._merged:
+            return self._merged[id(node)]
+        if depth > MAX_DEPTH:
+            raise _Refused(path, _position(node), f"YAML merge keys ('<<') nested deeper than {MAX_DEPTH} levels")
+        merges = [value for key, value in node.value if key.tag == _MERGE_TAG]
+        merged: list[tuple[str, yaml.Node, yaml.Node]] = []
+        if merges:
+            sources = merges[-1].value if isinstance(merges[-1], yaml.SequenceNode) else [merges[-1]]
+            for source in reversed(sources):
+                if not isinstance(source, yaml.MappingNode):
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping", node.start_mark,
+                        f"expected a mapping or list of mappings for merging, but found {source.id}",
+                        source.start_mark,
+                    )  # fmt: skip
+                merged += self._entries(source, path, depth + 1)
+            self._spend(len(merged), node, path)
+        explicit = [(self._key(k), k, v) for k, v in node.value if k.tag != _MERGE_TAG]
+        by_key: dict[str, tuple[str, yaml.Node, yaml.Node]] = {}  # keeps the order keys first appear in
+        for entry in merged + explicit:
+            if entry[0] is not None:
+                by_key[entry[0]] = entry  # the last entry of a key wins, as in PyYAML
+        entries = list(by_key.values())
+        self._merged[id(node)] = entries
+        return entries
 
     def _report_at(self, node: yaml.Node, path: Path, problem: str, **fields: Any) -> None:
         line, column = _position(node)

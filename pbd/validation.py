@@ -2,7 +2,8 @@
 
 :func:`check_program` looks at the steps as a whole: unique ids, references between steps, the
 order steps must come in (a cloud before segmenting, a held object before placing), fields that one
-choice makes necessary, and plugin names against the installed ones. It returns every problem it
+choice makes necessary, plugin names against the installed ones, and the values of
+:mod:`pbd.limits` (finite numbers in their ranges, a name that is a safe file name). It returns every problem it
 finds, located through a :class:`pbd.source_map.SourceMap` when the program came from a file.
 
 The checks read fields with ``getattr`` and check types, because the loader also runs them on a
@@ -15,6 +16,7 @@ from __future__ import annotations
 from typing import Any, Mapping, Sequence
 
 from pbd.errors import ProgramError
+from pbd.limits import limit_problems
 from pbd.program import Landmark, Program
 from pbd.source_map import Path, SourceMap
 
@@ -38,6 +40,12 @@ class _Checker:
         self.positions = positions or SourceMap(file="<program>")
         self.known = known
         self.errors: list[ProgramError] = []
+        self.by_id: dict[str, Any] = {}
+        """The first step of each id."""
+        for step in program.steps:
+            step_id = _text(getattr(step, "id", None))
+            if step_id is not None:
+                self.by_id.setdefault(step_id, step)
 
     def report(self, path: Path, problem: str, *, at: str = "value", step: Any = None, **fields: Any) -> None:
         step_id = _text(getattr(step, "id", None))
@@ -46,13 +54,17 @@ class _Checker:
     def run(self) -> list[ProgramError]:
         self.check_plugins()
         self.check_ids()
+        self.check_limits()
+        earlier_generate: dict[str, None] = {}  # ids of the generate-grasps steps so far, in order
         for i, step in enumerate(self.program.steps):
             action = getattr(step, "action", None)
             if action == "select-grasp":
-                self.check_grasps_reference(i, step)
+                self.check_grasps_reference(i, step, earlier_generate)
                 self.check_strategy(i, step)
             elif action == "place":
                 self.check_place_target(i, step)
+            elif action == "generate-grasps" and _text(getattr(step, "id", None)):
+                earlier_generate[step.id] = None
             for kind in _PLUGIN_FIELDS.get(action, ()):
                 self.check_plugin_name(kind, getattr(step, kind, None), ("steps", i, kind), step)
         if self.complete:  # the order of steps means something only when every step is there
@@ -104,15 +116,19 @@ class _Checker:
             if isinstance(action, str):
                 seen.add(action)
 
-    def check_grasps_reference(self, i: int, step: Any) -> None:
+    def check_limits(self) -> None:
+        for found in limit_problems(self.program):
+            self.report(found.path, found.problem, step=found.step, value=found.value)
+
+    def check_grasps_reference(self, i: int, step: Any, earlier: dict[str, None]) -> None:
+        """``earlier``: the ids of the generate-grasps steps before step ``i``, in order."""
         ref = getattr(step, "grasps", None)
         if not isinstance(ref, str):
             return  # missing or mistyped: the schema reported it
-        earlier = [s for s in self.program.steps[:i] if getattr(s, "action", None) == "generate-grasps"]
-        choices = [s.id for s in earlier if _text(getattr(s, "id", None))]
-        if ref in choices:
+        if ref in earlier:
             return
-        target = next((s for s in self.program.steps if _text(getattr(s, "id", None)) == ref), None)
+        choices = list(earlier)
+        target = self.by_id.get(ref)
         if target is None and not self.complete:
             return  # it may be one of the steps that could not be read
         if target is None:

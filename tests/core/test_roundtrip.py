@@ -81,7 +81,7 @@ def _program_in_code() -> Program:
             GenerateGraspsStep(
                 id="g",
                 action="generate-grasps",
-                object=Landmark(dimensions_m=(0.1, 0.2, 0.3), color_lab=(50, -3.25, 1e6)),
+                object=Landmark(dimensions_m=(0.1, 0.2, 0.3), color_lab=(50, -3.25, 1e-6)),  # a tiny b: an exponent that round-trips
             ),
             SelectGraspStep(id="pick", action="select-grasp", grasps="g", max_attempts=4),
             PlaceStep(id="put", action="place", position_m=(0.6, -0.2)),
