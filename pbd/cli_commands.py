@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from pbd.errors import PbdError, ProgramValidationError
@@ -43,12 +44,15 @@ def validate(args) -> int:
             program = load_program(path, known_plugins=known)
         except ProgramValidationError as exc:
             failures += 1
-            console.print(f"[red]✗[/] {exc}")
+            console.print(f"[red]✗[/] {escape(str(exc))}")  # escaped: a program's text is not markup
         except PbdError as exc:
             failures += 1
-            console.print(f"[red]✗[/] {path}: {exc}")
+            console.print(f"[red]✗[/] {escape(f'{path}: {exc}')}")
+        except Exception as exc:  # a bug, not the file's fault: say so, and check the other files
+            failures += 1
+            console.print(f"[red]✗[/] {escape(f'{path}: internal error while validating: {type(exc).__name__}: {exc}')}")
         else:
-            console.print(f"[green]✓[/] {path}: {program.name!r}, {len(program.steps)} steps")
+            console.print(f"[green]✓[/] {escape(f'{path}: {program.name!r}, {len(program.steps)} steps')}")
     return 0 if failures == 0 else 2
 
 

@@ -25,6 +25,7 @@ coloured object of the same size a poor match.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,13 +109,16 @@ def match_landmark(
     Raises :class:`pbd.errors.LandmarkNotFound` when there are no segments or the closest one is
     farther than the landmark's ``threshold`` (default :data:`DEFAULT_THRESHOLD`); its detail names the
     closest segment's dimensions and colour against the landmark's. Ties go to the lower segment id.
+    A distance that is not a number (a segment or landmark with NaN values) never matches; the loader
+    refuses such landmarks (:mod:`pbd.limits`), so this guards landmarks built in code.
     """
     threshold = landmark.threshold if landmark.threshold is not None else DEFAULT_THRESHOLD
     if not segments:
         raise LandmarkNotFound(step_id, None, threshold, 0, "no segments")
     distances = [landmark_distance(landmark, s, up) for s in segments]
-    best = min(range(len(segments)), key=lambda i: (distances[i].total, segments[i].id))
+    totals = [d.total if math.isfinite(d.total) else math.inf for d in distances]  # NaN never wins
+    best = min(range(len(segments)), key=lambda i: (totals[i], segments[i].id))
     total = distances[best].total
-    if total > threshold:
+    if not total <= threshold:  # also a NaN distance or threshold: no match, never any object
         raise LandmarkNotFound(step_id, total, threshold, len(segments), distances[best].describe(landmark))
     return segments[best], total

@@ -12,6 +12,10 @@ program loads. It goes in three stages, each in its own module:
    plugin names. It also runs when stage 2 failed, on the steps that did validate (and stand-ins for
    those that did not), so the user sees all errors in one go.
 
+Reading does bounded work whatever the file holds: only a regular file of at most
+:data:`MAX_PROGRAM_BYTES` is read, and :mod:`pbd.source_map` limits nesting and alias expansion,
+so every file ends in a program or a located error, quickly.
+
 Saving writes YAML without default values, keys in the order the user wrote them (remembered on the
 models when loading, see ``_Model._key_order`` in :mod:`pbd.program`), new keys after in schema
 order, tuples as flow lists ``[0.1, 0.2, 0.3]`` and floats in their shortest exact form, so
@@ -21,6 +25,7 @@ load-save-load gives an equal program. Comments are not kept. The file is replac
 from __future__ import annotations
 
 import os
+import stat
 from functools import cache
 from typing import Annotated, Any, Mapping, Sequence
 
@@ -34,6 +39,9 @@ from pbd.schema_errors import STEP_MODELS, step_id_at, translate, version_error
 from pbd.source_map import Path, SourceMap, is_empty, read_yaml
 from pbd.validation import INVALID, check_program
 
+MAX_PROGRAM_BYTES = 256 * 1024
+"""Largest program file read: about 2000 steps (a taught program has tens), and about 2 s to validate."""
+
 KnownPlugins = Mapping[str, Sequence[str]]
 """Installed plugin names by kind ('segmenter', 'sampler', 'ranker'), e.g. from
 ``{kind: registry.names(kind) for kind in pbd.plugin_types.KINDS}``."""
@@ -42,20 +50,53 @@ KnownPlugins = Mapping[str, Sequence[str]]
 def load_program(path: str | os.PathLike, known_plugins: KnownPlugins | None = None) -> Program:
     """Read and validate the program at ``path``; raises ProgramValidationError listing every problem.
 
-    With ``known_plugins``, plugin names in the program must be among the installed ones.
+    With ``known_plugins``, plugin names in the program must be among the installed ones. Only a
+    regular file of at most :data:`MAX_PROGRAM_BYTES` is read (see :func:`read_program_text`).
     """
     file = os.fspath(path)
+    return parse_program(read_program_text(file), file=file, known_plugins=known_plugins)
+
+
+def read_program_text(file: str) -> str:
+    """The UTF-8 text of the program file ``file``; raises ProgramValidationError when it cannot be read.
+
+    A FIFO, a device (``/dev/zero``) or a directory is refused before it is opened (reading one could
+    block or never end); the file is then opened without blocking and read at most
+    :data:`MAX_PROGRAM_BYTES` + 1 bytes, so a file that grows meanwhile is refused too.
+    """
+
+    def refuse(detail: str, line: int | None = None, column: int | None = None) -> ProgramValidationError:
+        error = ProgramError(f"cannot read the program: {detail}", file=file, line=line, column=column)
+        return ProgramValidationError(file, [error])
+
     try:
-        with open(file, encoding="utf-8") as f:
-            text = f.read()
-    except (OSError, UnicodeDecodeError) as exc:
-        detail = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise ProgramValidationError(file, [ProgramError(f"cannot read the program: {detail}", file=file)]) from None
-    return parse_program(text, file=file, known_plugins=known_plugins)
+        if (kind := _not_regular(os.stat(file).st_mode)) is not None:
+            raise refuse(f"it is {kind}, not a regular file")
+        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+        with os.fdopen(fd, "rb") as f:
+            if (kind := _not_regular(os.fstat(f.fileno()).st_mode)) is not None:  # replaced since the stat
+                raise refuse(f"it is {kind}, not a regular file")
+            data = f.read(MAX_PROGRAM_BYTES + 1)
+    except OSError as exc:
+        raise refuse(exc.strerror or str(exc)) from None
+    if len(data) > MAX_PROGRAM_BYTES:
+        raise refuse(_too_large())
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        before = data[: exc.start].decode("utf-8", errors="replace").splitlines(keepends=True) or [""]
+        if before[-1].endswith(("\n", "\r")):
+            before.append("")
+        bad = data[exc.start : exc.start + 1].hex()
+        raise refuse(f"not UTF-8 text (byte 0x{bad})", len(before), len(before[-1]) + 1) from None
 
 
 def parse_program(text: str, file: str = "<string>", known_plugins: KnownPlugins | None = None) -> Program:
-    """Validate the YAML ``text`` of a program; ``file`` names it in error messages."""
+    """Validate the YAML ``text`` of a program; ``file`` names it in error messages.
+
+    Text longer than :data:`MAX_PROGRAM_BYTES` characters is refused unread."""
+    if len(text) > MAX_PROGRAM_BYTES:
+        raise ProgramValidationError(file, [ProgramError(f"cannot read the program: {_too_large()}", file=file)])
     data, positions, problems = read_yaml(text, file)
     errors = [_with_step_id(err, path, data) for path, err in problems]
     if not isinstance(data, dict):
@@ -66,6 +107,9 @@ def parse_program(text: str, file: str = "<string>", known_plugins: KnownPlugins
     if isinstance(version, int) and not isinstance(version, bool) and version != PROGRAM_VERSION:
         # another version's file: its other keys may mean something else, so say only this
         raise ProgramValidationError(file, _sorted(errors + [version_error(positions, data)]))
+    if isinstance(version, (bool, float)):  # pydantic's Literal[1] would take 1.0 and true for 1
+        problem = f"'version' should be the whole number {PROGRAM_VERSION}, not {type(version).__name__}"
+        errors.append(positions.error(("version",), problem, value=version, choices=[PROGRAM_VERSION]))
     try:
         program = Program.model_validate(data)
     except ValidationError as exc:
@@ -91,6 +135,19 @@ def dump_program(program: Program) -> str:
 
 
 # --- loading helpers ---------------------------------------------------------------------------
+
+
+def _not_regular(mode: int) -> str | None:
+    """What a file of ``mode`` is when it is not a regular file ('a directory', 'a FIFO', ...)."""
+    kinds = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a device"),
+             (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket"))  # fmt: skip
+    if stat.S_ISREG(mode):
+        return None
+    return next((name for test, name in kinds if test(mode)), "a special file")
+
+
+def _too_large() -> str:
+    return f"it is larger than {MAX_PROGRAM_BYTES // 1024} KiB, the most a program may be"
 
 
 def _not_a_program(data: Any, positions: SourceMap) -> ProgramError:

@@ -165,6 +165,14 @@ class _BoundedLoader(yaml.SafeLoader):
             self._depth -= 1
 
 
+def _path_text(path: Path) -> str:
+    """A path as the user would name it: 'steps[2].object'."""
+    text = ""
+    for element in path:
+        text += f"[{element}]" if isinstance(element, int) else (f".{element}" if text else str(element))
+    return repr(text or "the top level")
+
+
 def _too_deep() -> str:
     return f"nested deeper than {MAX_DEPTH} levels (a program needs at most 6)"
 
@@ -201,6 +209,7 @@ class _Builder:
         self._built: set[int] = set()  # nodes built at least once
         self._merged: dict[int, list[tuple[str, yaml.Node, yaml.Node]]] = {}  # a mapping's entries, merges resolved
         self._spent = 0  # nodes repeated through aliases and merges so far
+        self._alias: Path | None = None  # the path of the alias being expanded, if any
 
     def build(self, node: yaml.Node, path: Path) -> Any:
         self.positions.values.setdefault(path, _position(node))
@@ -209,8 +218,10 @@ class _Builder:
         if id(node) in self._open:
             self.problems.append((path, self.positions.error(path, "a YAML alias refers to its own ancestor")))
             return None
+        outermost = self._alias is None and id(node) in self._built
         if id(node) in self._built:
-            self._spend(1, node, path)
+            self._alias = self._alias or path
+            self._spend(1, path)
         self._built.add(id(node))
         self._open.add(id(node))
         try:
@@ -221,15 +232,19 @@ class _Builder:
             return self._scalar(node, path)
         finally:
             self._open.discard(id(node))
+            if outermost:
+                self._alias = None
 
-    def _spend(self, count: int, node: yaml.Node, path: Path) -> None:
+    def _spend(self, count: int, path: Path) -> None:
         self._spent += count
         if self._spent > MAX_ALIAS_NODES:
+            where = self._alias or path  # the alias (or merge) being expanded: its container is in the file
+            position = self.positions.value(where[:-1]) if where else None
             problem = (
-                f"YAML aliases and merge keys here repeat more than {MAX_ALIAS_NODES} nodes; "
-                "write the repeated parts out, or use fewer aliases"
+                f"YAML aliases and merge keys repeat more than {MAX_ALIAS_NODES} nodes "
+                f"(expanding {_path_text(where)}); write the repeated parts out, or use fewer aliases"
             )
-            raise _Refused(path, _position(node), problem)
+            raise _Refused(where, position, problem)
 
     def _scalar(self, node: yaml.Node, path: Path) -> Any:
         try:
@@ -277,7 +292,7 @@ class _Builder:
                         source.start_mark,
                     )  # fmt: skip
                 merged += self._entries(source, path, depth + 1)
-            self._spend(len(merged), node, path)
+            self._spend(len(merged), path + ("<<",))
         explicit = [(self._key(k), k, v) for k, v in node.value if k.tag != _MERGE_TAG]
         by_key: dict[str, tuple[str, yaml.Node, yaml.Node]] = {}  # keeps the order keys first appear in
         for entry in merged + explicit:
