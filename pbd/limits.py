@@ -60,14 +60,17 @@ class Range:
     low: float
     high: float
     low_open: bool = False
+    what: str = ""
+    """The unit and meaning, said after the interval: 'm, inside the robot's workspace box'."""
 
     def __contains__(self, value: float) -> bool:
         above = value > self.low if self.low_open else value >= self.low
         return above and value <= self.high
 
     def describe(self) -> str:
-        """'in [0, 100]' or 'in (0, 2]'."""
-        return f"in {'(' if self.low_open else '['}{_number(self.low)}, {_number(self.high)}]"
+        """'in [0, 100] (CIELAB L)' or 'in (0, 2] (m)'."""
+        text = f"in {'(' if self.low_open else '['}{_number(self.low)}, {_number(self.high)}]"
+        return f"{text} ({self.what})" if self.what else text
 
 
 @dataclass(frozen=True)
@@ -139,15 +142,17 @@ def _vector(field: str, ranges: tuple[Range, ...]) -> list[Rule]:
     return [(field, (i,), r) for i, r in enumerate(ranges)]
 
 
-_WORKSPACE = tuple(Range(low, high) for low, high in WORKSPACE_M)
-_OFFSET = (Range(-OBJECT_OFFSET_LIMIT_M, OBJECT_OFFSET_LIMIT_M),) * 3
-_ANGLE = Range(-ANGLE_LIMIT_RAD, ANGLE_LIMIT_RAD)
+_WORKSPACE = tuple(Range(low, high, what="m, inside the robot's workspace box") for low, high in WORKSPACE_M)
+_OFFSET = (Range(-OBJECT_OFFSET_LIMIT_M, OBJECT_OFFSET_LIMIT_M, what="m from the object's box centre"),) * 3
+_ANGLE = Range(-ANGLE_LIMIT_RAD, ANGLE_LIMIT_RAD, what="rad, at most one turn either way")
+_DIMENSION = Range(0.0, MAX_DIMENSION_M, low_open=True, what="m")
+_LAB = (Range(*LAB_L_RANGE, what="CIELAB L"),) + (Range(*LAB_AB_RANGE, what="CIELAB a and b"),) * 2
+_TABLE_DZ = Range(*TABLE_DZ_RANGE_M, what="m above the table surface")
+_QUATERNION = Range(-1.0, 1.0, what="a quaternion component")
 
 
 def _landmark_rules(mark: Landmark) -> list[Rule]:
-    rules = _vector("dimensions_m", (Range(0.0, MAX_DIMENSION_M, low_open=True),) * 3)
-    rules += _vector("color_lab", (Range(*LAB_L_RANGE), Range(*LAB_AB_RANGE), Range(*LAB_AB_RANGE)))
-    return rules + _vector("position_m", _WORKSPACE)
+    return _vector("dimensions_m", (_DIMENSION,) * 3) + _vector("color_lab", _LAB) + _vector("position_m", _WORKSPACE)
 
 
 def _look_rules(step: LookStep) -> list[Rule]:
@@ -158,7 +163,7 @@ def _place_rules(step: PlaceStep) -> list[Rule]:
     relative_to = getattr(step, "relative_to", None)
     rules: list[Rule] = [("yaw_rad", (), _ANGLE)]
     if relative_to == "table":
-        rules += _vector("position_m", (*_WORKSPACE[:2], Range(*TABLE_DZ_RANGE_M)))
+        rules += _vector("position_m", (*_WORKSPACE[:2], _TABLE_DZ))
     elif relative_to == "robot":
         rules += _vector("position_m", _WORKSPACE)
     elif isinstance(relative_to, Landmark):
@@ -177,7 +182,7 @@ def _move_arm_rules(step: MoveArmStep) -> list[Rule]:
 
 
 def _demonstrated_rules(grasp: DemonstratedGrasp) -> list[Rule]:
-    return _vector("position_m", _OFFSET) + _vector("orientation_xyzw", (Range(-1.0, 1.0),) * 4)
+    return _vector("position_m", _OFFSET) + _vector("orientation_xyzw", (_QUATERNION,) * 4)
 
 
 _RULES: dict[type, Callable[[Any], list[Rule]]] = {

@@ -108,7 +108,8 @@ def parse_program(text: str, file: str = "<string>", known_plugins: KnownPlugins
         # another version's file: its other keys may mean something else, so say only this
         raise ProgramValidationError(file, _sorted(errors + [version_error(positions, data)]))
     if isinstance(version, (bool, float)):  # pydantic's Literal[1] would take 1.0 and true for 1
-        problem = f"'version' should be the whole number {PROGRAM_VERSION}, not {type(version).__name__}"
+        kind = "true or false" if isinstance(version, bool) else "a decimal number"
+        problem = f"'version' should be the whole number {PROGRAM_VERSION}, not {kind}"
         errors.append(positions.error(("version",), problem, value=version, choices=[PROGRAM_VERSION]))
     try:
         program = Program.model_validate(data)
