@@ -197,8 +197,8 @@ _RULES: dict[type, Callable[[Any], list[Rule]]] = {
 
 def _quaternion_problems(grasp: DemonstratedGrasp, path: Path, step: Any) -> Iterator[Problem]:
     q = getattr(grasp, "orientation_xyzw", None)
-    if not isinstance(q, tuple) or not all(_is_number(v) and math.isfinite(v) for v in q):
-        return
+    if not isinstance(q, tuple) or not all(_is_number(v) and v in _QUATERNION for v in q):
+        return  # a component is not finite or outside [-1, 1]: reported already
     norm = math.sqrt(sum(v * v for v in q))
     if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         where = path + ("orientation_xyzw",)

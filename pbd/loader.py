@@ -39,8 +39,9 @@ from pbd.schema_errors import STEP_MODELS, step_id_at, translate, version_error
 from pbd.source_map import Path, SourceMap, is_empty, read_yaml
 from pbd.validation import INVALID, check_program
 
-MAX_PROGRAM_BYTES = 256 * 1024
-"""Largest program file read: about 2000 steps (a taught program has tens), and about 2 s to validate."""
+MAX_PROGRAM_BYTES = 64 * 1024
+"""Largest program file read: about 500 steps (a taught program has tens, a few KiB); pure-Python YAML
+parsing makes the worst such file take a few seconds (see the measurements in docs/program-format.md)."""
 
 KnownPlugins = Mapping[str, Sequence[str]]
 """Installed plugin names by kind ('segmenter', 'sampler', 'ranker'), e.g. from

@@ -157,7 +157,7 @@ class _BoundedLoader(yaml.SafeLoader):
     def compose_node(self, parent, index):
         self._depth += 1
         try:
-            if self._depth > MAX_DEPTH:
+            if self._depth > MAX_DEPTH + 1:  # the top node is level 0, as in the paths of the data
                 mark = self.peek_event().start_mark
                 raise _Refused((), (mark.line + 1, mark.column + 1), _too_deep())
             return super().compose_node(parent, index)

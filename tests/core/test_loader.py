@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
 from pbd.errors import ProgramError, ProgramValidationError
-from pbd.loader import load_program, parse_program
+from pbd.loader import MAX_PROGRAM_BYTES, load_program, parse_program
 from pbd.program import ACTIONS, GenerateGraspsStep, Program, SelectGraspStep
 
 FIXTURES = Path(__file__).parent / "fixtures"
@@ -101,6 +103,33 @@ CASES = [
     Case("place-after-release", "place after step 'drop' let go of the object", 17, 5, "put"),
     # A second select-grasp while the first object is still held.
     Case("select-while-holding", "select-grasp while the hand holds the object of step 'pick'", 14, 5, "pick-again"),
+    # A NaN colour would match any object: pointed at the item, the value shown.
+    Case("not-finite", "'object.color_lab[0]' should be a finite number, not NaN or infinity", 10, 57, "box-grasps",
+         math.nan),
+    # An infinite threshold would accept any object.
+    Case("infinite-threshold", "'object.threshold' should be a finite number", 13, 18, "box-grasps", math.inf),
+    # A colour far outside CIELAB: the message gives the range and what it is.
+    Case("color-out-of-range", "'object.color_lab[0]' should be in [0, 100] (CIELAB L)", 10, 57, "box-grasps", 1e308),
+    # A negative box side.
+    Case("negative-dimension", "'object.dimensions_m[1]' should be in (0, 2] (m)", 10, 34, "box-grasps", -0.05),
+    # A place target 7 m away: outside the workspace box.
+    Case("outside-workspace", "'position_m[0]' should be in [-2, 2] (m, inside the robot's workspace box)", 17, 18,
+         "put", 7.0),
+    # A recorded grasp whose quaternion is all zeros.
+    Case("bad-quaternion", "'demonstrated.orientation_xyzw' should be a unit quaternion", 15, 68, "pick",
+         [0.0, 0.0, 0.0, 0.0]),
+    # version 1.0: a decimal number, not the whole number 1.
+    Case("version-not-whole", "'version' should be the whole number 1, not a decimal number", 1, 10, None, 1.0, (1,)),
+    # A name that would climb out of the run-record folder.
+    Case("unsafe-name", "'name' names the folder of the run records", 2, 7, None, "../../etc"),
+    # A bell character inside a quoted text: its line and column, not a traceback.
+    Case("control-character", "control character U+0007 is not allowed in YAML", 6, 26),
+    # Sixty nested lists: refused at the level past the limit.
+    Case("too-deep", "nested deeper than 50 levels", 6, 65),
+    # A 576-byte file whose aliases would expand to 10**9 nodes: refused at the alias being expanded.
+    Case("alias-bomb", "YAML aliases and merge keys repeat more than 10000 nodes (expanding 'x3[7]')", 9, 5),
+    # A date with month 13: PyYAML cannot build it.
+    Case("unreadable-value", "cannot read this value: month must be in 1..12", 3, 14, None, "2024-13-45"),
 ]  # fmt: skip
 
 
@@ -122,7 +151,8 @@ def test_each_error_kind(case: Case):
         f"expected the error at {case.line}:{case.column}, got {err.line}:{err.column}: {err.message()}"
     )
     assert err.step_id == case.step_id, f"expected step id {case.step_id!r}, got {err.step_id!r}"
-    assert err.value == case.value, f"expected the bad value {case.value!r}, got {err.value!r}"
+    same_nan = isinstance(case.value, float) and math.isnan(case.value) and math.isnan(err.value)
+    assert same_nan or err.value == case.value, f"expected the bad value {case.value!r}, got {err.value!r}"
     assert tuple(err.choices) == tuple(case.choices), f"expected choices {case.choices}, got {err.choices}"
     message = err.message()
     assert message.startswith(f"{path}:{case.line}:{case.column}: "), f"expected file:line:column first: {message}"
@@ -209,3 +239,68 @@ def test_yaml_merge_keys_are_followed():
     )
     program = parse_program(text)
     assert [s.id for s in program.steps] == ["look", "look2"], "expected the merged step with its own id"
+
+
+def _only_error(path) -> ProgramError:
+    errors = _errors(path, known=None)
+    assert len(errors) == 1, f"expected exactly one error, got {[e.message() for e in errors]}"
+    return errors[0]
+
+
+def test_a_directory_is_refused(tmp_path):
+    # A directory is not read at all.
+    assert "it is a directory, not a regular file" in _only_error(tmp_path).problem
+
+
+def test_a_device_is_refused_without_reading_it():
+    # /dev/zero would never end: refused from its stat.
+    if not os.path.exists("/dev/zero"):
+        pytest.skip("no /dev/zero on this system")
+    assert "it is a device, not a regular file" in _only_error(Path("/dev/zero")).problem
+
+
+def test_a_fifo_is_refused_without_blocking(tmp_path):
+    # Opening a FIFO for reading blocks until a writer comes: it is refused before it is opened.
+    if not hasattr(os, "mkfifo"):
+        pytest.skip("no FIFOs on this system")
+    fifo = tmp_path / "program.yaml"
+    os.mkfifo(fifo)
+    assert "it is a FIFO (named pipe), not a regular file" in _only_error(fifo).problem
+
+
+def test_a_file_over_the_size_limit_is_refused(tmp_path):
+    # One byte over the limit: refused, not parsed.
+    big = tmp_path / "big.yaml"
+    big.write_text("version: 1\nname: big\n#" + "x" * MAX_PROGRAM_BYTES)
+    assert f"larger than {MAX_PROGRAM_BYTES // 1024} KiB" in _only_error(big).problem
+
+
+def test_text_over_the_size_limit_is_refused_by_parse_program():
+    # The same limit for text handed over directly (the TUI's editor).
+    with pytest.raises(ProgramValidationError, match="larger than"):
+        parse_program("#" * (MAX_PROGRAM_BYTES + 1))
+
+
+def test_bytes_that_are_not_utf8_are_located(tmp_path):
+    # A Latin-1 byte on line 2: its line and column, and the byte.
+    bad = tmp_path / "latin1.yaml"
+    bad.write_bytes(b"version: 1\nname: caf\xe9\nsteps: []\n")
+    err = _only_error(bad)
+    assert "not UTF-8 text (byte 0xe9)" in err.problem, f"unexpected {err.message()}"
+    assert (err.line, err.column) == (2, 10), f"expected the byte at 2:10, got {err.line}:{err.column}"
+
+
+@pytest.mark.parametrize(
+    "version, expected",
+    [
+        ("1.0", "'version' should be the whole number 1, not a decimal number"),  # a float equal to 1
+        ("true", "'version' should be the whole number 1, not true or false"),  # a bool, which Python equates with 1
+        ("'1'", "unsupported program version"),  # text: the schema refuses it
+    ],
+)
+def test_version_must_be_the_whole_number_1(version, expected):
+    text = f"version: {version}\nname: v\nsteps:\n  - {{id: look, action: look}}\n"
+    with pytest.raises(ProgramValidationError) as info:
+        parse_program(text)
+    problems = [e.problem for e in info.value.errors]
+    assert any(expected in p for p in problems), f"expected {expected!r} for version {version}, got {problems}"
