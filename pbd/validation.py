@@ -17,7 +17,7 @@ from typing import Any, Mapping, Sequence
 
 from pbd.errors import ProgramError
 from pbd.limits import limit_problems
-from pbd.program import Landmark, Program
+from pbd.program import Landmark, PluginChoice, Program
 from pbd.source_map import Path, SourceMap
 
 INVALID: Any = type("Invalid", (), {"__repr__": lambda self: "<invalid>"})()
@@ -131,6 +131,8 @@ class _Checker:
         target = self.by_id.get(ref)
         if target is None and not self.complete:
             return  # it may be one of the steps that could not be read
+        if target is not None and not isinstance(getattr(target, "action", None), str):
+            return  # a step whose action could not be read (reported): it may be the generate-grasps step
         if target is None:
             problem = "'grasps' names no step of this program"
         elif getattr(target, "action", None) != "generate-grasps":
@@ -174,8 +176,8 @@ class _Checker:
     def check_plugins(self) -> None:
         """Plugin names in ``plugins``; a default the program does not spell out only when a step uses it."""
         plugins = getattr(self.program, "plugins", None)
-        if plugins is None:
-            return
+        if not isinstance(plugins, PluginChoice):
+            return  # missing, or INVALID (the schema reported it)
         explicit = plugins.model_fields_set if "plugins" in self.program.model_fields_set else set()
         for kind in ("segmenter", "sampler", "ranker"):
             name = getattr(plugins, kind, None)
