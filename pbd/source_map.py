@@ -165,6 +165,15 @@ class _BoundedLoader(yaml.SafeLoader):
             self._depth -= 1
 
 
+_UNBUILDABLE = (ValueError, OverflowError, TypeError, KeyError, AttributeError, IndexError)
+"""What PyYAML's safe constructors raise, besides YAML errors, for a scalar they cannot build (they
+assume a value that matched the tag's pattern; an explicit tag such as ``!!timestamp`` skips the match)."""
+
+
+def _tag_name(node: yaml.Node) -> str:
+    return node.tag.rsplit(":", 1)[-1] if node.tag else "value"
+
+
 def _path_text(path: Path) -> str:
     """A path as the user would name it: 'steps[2].object'."""
     text = ""
@@ -249,8 +258,9 @@ class _Builder:
     def _scalar(self, node: yaml.Node, path: Path) -> Any:
         try:
             return self.loader.construct_object(node, deep=True)
-        except (ValueError, OverflowError) as exc:  # e.g. a date 2024-13-45, an integer of 5000 digits
-            self.problems.append((path, self.positions.error(path, f"cannot read this value: {exc}", value=node.value)))
+        except _UNBUILDABLE as exc:  # a date 2024-13-45, 5000 digits, '!!timestamp x', '!!bool maybe'
+            detail = str(exc) if isinstance(exc, (ValueError, OverflowError)) else f"not a valid {_tag_name(node)}"
+            self.problems.append((path, self.positions.error(path, f"cannot read this value: {detail}", value=node.value)))
             return None
 
     def _mapping(self, node: yaml.MappingNode, path: Path) -> dict[str, Any]:

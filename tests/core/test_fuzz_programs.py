@@ -136,7 +136,7 @@ TEXT_INSERTS = st.sampled_from(
     [
         "&a ", "*a", "*b", "&a [*a]", "<<: *a\n", "{<<: [*a, *a]}", "[", "]", "{", "}", ": ", "- ", "\n  ", "\t",
         "\x00", "\x07", "\x1b", "\x7f", "\ufffe", "\u2028", "\x85", "'", '"', "#", "!!python/object:os.system ",
-        "!!binary ", "!!timestamp ", "2024-13-45", "9" * 5000, ".nan", ".inf", "-.inf", "1e999", "? ", "%YAML 1.1\n",
+        "!!binary ", "!!timestamp ", "!!bool ", "!!int ", "!!float ", "!!set ", "!!omap ", "2024-13-45", "9" * 5000, ".nan", ".inf", "-.inf", "1e999", "? ", "%YAML 1.1\n",
         "---\n", "...\n", "[" * 80, "]" * 80, "&x [" + "*x, " * 8 + "]",
     ]
 )  # fmt: skip

@@ -111,8 +111,10 @@ def test_control_characters_are_counted():
     [
         ("2024-13-45", "month must be in 1..12"),  # a date YAML recognises but cannot build
         ("9" * 5000, "cannot read this value"),  # more digits than Python converts to an int
+        ("!!timestamp soon", "cannot read this value: not a valid timestamp"),  # an explicit tag on the wrong text
+        ("!!bool maybe", "cannot read this value: not a valid bool"),  # likewise
     ],
-    ids=["bad-date", "huge-integer"],
+    ids=["bad-date", "huge-integer", "timestamp-tag", "bool-tag"],
 )
 def test_a_value_pyyaml_cannot_build_is_a_located_problem(value, text):
     data, _, problems = read_yaml(f"a: 1\nb: {value}\n", "f.yaml")
