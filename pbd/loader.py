@@ -40,8 +40,8 @@ from pbd.source_map import Path, SourceMap, is_empty, read_yaml
 from pbd.validation import INVALID, check_program
 
 MAX_PROGRAM_BYTES = 64 * 1024
-"""Largest program file read: about 500 steps (a taught program has tens, a few KiB); pure-Python YAML
-parsing makes the worst such file take a few seconds (see the measurements in docs/program-format.md)."""
+"""Largest program file read: about 500 steps (a taught program has tens, a few KiB). PyYAML's pure-Python
+parser takes about 1-2 s for the densest such file, which bounds the worst validation."""
 
 KnownPlugins = Mapping[str, Sequence[str]]
 """Installed plugin names by kind ('segmenter', 'sampler', 'ranker'), e.g. from

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pbd.loader
 from pbd.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -52,3 +53,30 @@ def test_unknown_plugin_on_the_command_line_is_a_clear_error(capsys):
     assert main(["run", str(ROOT / "programs" / "pick-and-place.yaml"), "--ranker", "nope"]) == 1
     err = capsys.readouterr().err
     assert "no ranker plugin named 'nope'" in err and "'pointwise'" in err, err
+
+
+def test_validate_checks_every_file_even_after_one_crashes(tmp_path, capsys, monkeypatch):
+    # An unexpected exception while validating one file is that file's internal error; the others are checked.
+    real = pbd.loader.load_program
+    crashing = tmp_path / "crash.yaml"
+    crashing.write_text("version: 1\n")
+
+    def load(path, known_plugins=None):
+        if Path(path) == crashing:
+            raise RuntimeError("boom")
+        return real(path, known_plugins=known_plugins)
+
+    monkeypatch.setattr(pbd.loader, "load_program", load)
+    good = ROOT / "programs" / "pick-and-place.yaml"
+    assert main(["validate", str(crashing), str(good)]) == 2, "expected a failure exit for the crashing file"
+    out = capsys.readouterr().out
+    assert f"{crashing}: internal error while validating: RuntimeError: boom" in out, out
+    assert f"✓ {good}" in out, f"expected the file after the crash to be checked, got {out}"
+
+
+def test_validate_prints_program_text_literally(tmp_path, capsys):
+    # A value that looks like rich markup ('[/]') is printed as written, not interpreted.
+    bad = tmp_path / "markup.yaml"
+    bad.write_text('version: 1\nname: "[/]"\nsteps:\n  - {id: look, action: look}\n')
+    assert main(["validate", str(bad)]) == 2
+    assert "(got '[/]')" in capsys.readouterr().out, "expected the name quoted as written"

@@ -132,3 +132,18 @@ def test_distance_terms():
     assert d.position_term == pytest.approx(0.6), "expected the position term capped at 0.3 m / 0.5 m"
     assert d.delta_e == pytest.approx(np.linalg.norm([2.0, -2.0, 1.5]), abs=0.1), "expected dE of the colour shift"
     assert d.total == pytest.approx(np.sqrt(d.dimension_term**2 + d.color_term**2 + d.position_term**2))
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("color_lab", (float("nan"), 0.0, 0.0)),  # a NaN colour: every distance is NaN
+        ("threshold", float("nan")),  # a NaN threshold: no distance is within it
+    ],
+)
+def test_a_landmark_with_nan_built_in_code_matches_nothing(field, value):
+    # The loader refuses NaN (pbd.limits); a landmark built in code with one must not match any object.
+    red = scene()[0]
+    mark = seen_again(red).model_copy(update={field: value})
+    with pytest.raises(LandmarkNotFound):
+        match_landmark(mark, scene(), "pick")
