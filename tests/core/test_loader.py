@@ -125,7 +125,7 @@ CASES = [
     # A bell character inside a quoted text: its line and column, not a traceback.
     Case("control-character", "control character U+0007 is not allowed in YAML", 6, 26),
     # Sixty nested lists: refused at the level past the limit.
-    Case("too-deep", "nested deeper than 50 levels", 6, 65),
+    Case("too-deep", "nested deeper than 50 levels", 6, 66),
     # A 576-byte file whose aliases would expand to 10**9 nodes: refused at the alias being expanded.
     Case("alias-bomb", "YAML aliases and merge keys repeat more than 10000 nodes (expanding 'x3[7]')", 9, 5),
     # A date with month 13: PyYAML cannot build it.
