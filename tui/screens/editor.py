@@ -8,12 +8,16 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
-from textual.widgets import Footer, Header, Static
+from textual.widgets import Footer, Header, Input, Select, Static
 
+from pbd.program import PluginChoice
 from tui.screens.action_picker import ActionPickerScreen
 from tui.screens.confirm import ConfirmScreen
 from tui.screens.prompt import PromptScreen
+from tui.services import library
 from tui.services.document import ProgramDocument
+from tui.services.robot_thread import scene_names
+from tui.services.workspace import Workspace, workspace_for
 from tui.widgets.plugin_bar import PluginBar, PluginChosen
 from tui.widgets.step_form import FieldCommitted, StepForm
 from tui.widgets.step_list import StepList
@@ -28,8 +32,12 @@ class EditorScreen(Screen):
     EditorScreen #problems.-bad { color: $error; border-top: solid $error; }
     EditorScreen #about { height: auto; padding: 0 1; color: $text-muted; }
     """
+    STEP_ACTIONS = frozenset({"insert", "copy", "delete", "move", "edit", "run", "description", "scene", "save_as"})
+    """Actions bound to single letters: off while a field or drop-down has the focus, so a letter typed
+    there never deletes or moves a step."""
     BINDINGS = [
         Binding("ctrl+s", "save", "Save"),
+        Binding("A", "save_as", "Save as…"),
         Binding("ctrl+z", "undo", "Undo"),
         Binding("ctrl+y", "redo", "Redo"),
         Binding("i", "insert", "Insert step"),
@@ -47,18 +55,49 @@ class EditorScreen(Screen):
     def __init__(self, document: ProgramDocument):
         super().__init__()
         self.document = document
+        self._workspace: Workspace | None = None
+
+    @property
+    def workspace(self) -> Workspace:
+        """The table and reach the form warns about, for the program's scene."""
+        scene = self.document.data.get("scene")
+        if self._workspace is None or getattr(self, "_workspace_scene", None) != scene:
+            try:
+                backend = self.app.registry.get("backend", self.app.backend)
+            except Exception:
+                backend = None
+            self._workspace, self._workspace_scene = workspace_for(self.app.backend, backend, scene), scene
+        return self._workspace
+
+    def editing_fields(self) -> bool:
+        """Whether the focus is in the step form or the plugin bar (a field or a drop-down)."""
+        focused = self.focused
+        return focused is not None and isinstance(focused, (Input, Select)) and any(
+            isinstance(a, (StepForm, PluginBar)) for a in focused.ancestors)
+
+    def check_action(self, action: str, parameters: tuple) -> bool | None:
+        if action in self.STEP_ACTIONS and self.editing_fields():
+            return False
+        return True
+
+    def on_descendant_focus(self, event) -> None:
+        self.refresh_bindings()
+
+    def on_descendant_blur(self, event) -> None:
+        self.refresh_bindings()
+
+    def unsaved_work(self) -> str | None:
+        """What quitting now would lose (None: nothing)."""
+        return f"the unsaved changes to {self.document.name}" if self.document.dirty else None
 
     def compose(self) -> ComposeResult:
         yield Header()
         with Horizontal():
             with Vertical(id="left"):
                 yield Static(id="about")
-                plugins = self.document.data.get("plugins") or {}
-                from pbd.program import PluginChoice
-
-                yield PluginBar(self.app.known_plugins(), {**PluginChoice().model_dump(), **plugins}, id="plugins")
+                yield PluginBar(self.app.known_plugins(), self._plugins(), id="plugins")
                 steps = StepList(id="steps")
-                steps.border_title = "steps (i insert, c copy, x delete, K/J move)"
+                steps.border_title = "steps (i c x K J)"
                 yield steps
             yield StepForm(id="form")
         yield Static(id="problems")
@@ -67,6 +106,10 @@ class EditorScreen(Screen):
     def on_mount(self) -> None:
         self._refresh(select=0)
         self.query_one(StepList).focus()
+
+    def _plugins(self) -> dict:
+        plugins = self.document.data.get("plugins")
+        return {**PluginChoice().model_dump(), **(plugins if isinstance(plugins, dict) else {})}
 
     @property
     def index(self) -> int | None:
@@ -87,7 +130,9 @@ class EditorScreen(Screen):
         step_list.show(rows, start_at_end=False)
         if select is not None and rows:
             step_list.highlighted = max(0, min(select, len(rows) - 1))
-        self.query_one(StepForm).load(doc, step_list.highlighted, self.app.known_plugins(), focus=focus)
+        self.query_one(StepForm).load(doc, step_list.highlighted, self.app.known_plugins(), focus=focus,
+                                      workspace=self.workspace)
+        self.query_one(PluginBar).set_chosen(self._plugins())  # undo and redo change plugins too
         problems = self.query_one("#problems", Static)
         if doc.errors:
             lines = [f"✗ {e.message()}" for e in doc.errors[:6]]
@@ -100,7 +145,8 @@ class EditorScreen(Screen):
 
     def on_option_list_option_highlighted(self, event: StepList.OptionHighlighted) -> None:
         if isinstance(event.option_list, StepList):
-            self.query_one(StepForm).load(self.document, event.option_index, self.app.known_plugins())
+            self.query_one(StepForm).load(self.document, event.option_index, self.app.known_plugins(),
+                                          workspace=self.workspace)
 
     def on_option_list_option_selected(self, event: StepList.OptionSelected) -> None:
         if isinstance(event.option_list, StepList):
@@ -159,13 +205,48 @@ class EditorScreen(Screen):
             self.notify("Nothing to redo.")
 
     def action_save(self) -> None:
+        if self.document.path is None:
+            self.action_save_as()
+            return
+        self._save(None)
+
+    def _save(self, path) -> None:
         try:
-            path = self.document.save()
+            path = self.document.save(path)
         except Exception as exc:
             self.app.report(exc, "save")
             return
         self._refresh(select=self.index)
         self.notify(f"Saved {path}.", title="saved")
+
+    def action_save_as(self) -> None:
+        """Save under another name: ``programs/<name>.yaml`` with ``name:`` set to it; the file it came
+        from stays as it was saved last."""
+        programs = self.app.programs_dir
+
+        def check(text: str) -> str:
+            library.check_name(text)
+            return ""
+
+        def named(name: str | None) -> None:
+            if not name:
+                return
+            path = library.program_path(programs, name)
+
+            def write(yes: bool | None = True) -> None:
+                if yes:
+                    if name != self.document.name:
+                        self.document.set_top("name", name)
+                    self._save(path)
+
+            if path.exists() and path != self.document.path:
+                self.app.push_screen(ConfirmScreen(f"{path} exists. Replace it?", yes="Replace", no="Keep"), write)
+            else:
+                write()
+
+        self.app.push_screen(PromptScreen("Save the program as (a new name):", f"{self.document.name}-2", check,
+                                          hint=f"saved as {programs}/<name>.yaml · Enter to save, Escape to cancel"),
+                             named)
 
     def action_description(self) -> None:
         def done(text: str | None) -> None:
@@ -177,8 +258,6 @@ class EditorScreen(Screen):
                                           hint="Enter to accept (empty: none), Escape to cancel"), done)
 
     def action_scene(self) -> None:
-        from tui.services.robot_thread import scene_names
-
         try:
             names = scene_names(self.app.backend, self.app.registry.get("backend", self.app.backend))
         except Exception:

@@ -10,11 +10,13 @@ choice from a list is applied at once; the document keeps either undoable.
 from __future__ import annotations
 
 import asyncio
+import re
 from dataclasses import dataclass
 from types import NoneType, UnionType
 from typing import Any, Literal, Union, get_args, get_origin
 
 import yaml
+from rich.text import Text
 from textual.app import ComposeResult
 from textual.containers import VerticalScroll
 from textual.message import Message
@@ -22,6 +24,7 @@ from textual.widgets import Input, Label, Select, Static
 
 from pbd.schema_errors import STEP_MODELS
 from tui.services.document import ProgramDocument
+from tui.services.workspace import Workspace, step_warnings
 
 PLUGIN_FIELDS = {"segmenter": "segmenter", "sampler": "sampler", "ranker": "ranker"}
 DEFAULT = "(program default)"
@@ -100,9 +103,23 @@ def frame_choices(document: ProgramDocument, index: int, key: str, action: str) 
     return choices
 
 
-def _set_problem(widget: Static, messages: list[str]) -> None:
-    widget.update("\n".join(f"✗ {m}" for m in messages))
-    widget.set_class(not messages, "-empty")
+def plain_doc(text: str) -> str:
+    """A field's docstring as help text: reStructuredText literals (````plugins.sampler````) shown as
+    plain words, lines joined."""
+    return re.sub(r"``([^`]+)``", r"\1", text.replace("\n", " "))
+
+
+def _set_problem(widget: Static, messages: list[str], warnings: list[str] = ()) -> None:
+    lines = [Text(f"✗ {m}", style="red") for m in messages] + [Text(f"! {w}", style="yellow") for w in warnings]
+    widget.update(Text("\n").join(lines))
+    widget.set_class(not messages and not warnings, "-empty")
+
+
+def _bind(widget, index: int, step_id: Any, shown: Any = None):
+    """Remember which step a field widget was built for (and the value it showed then), so an event
+    it sends after the form moved on to another step is not applied to that other step."""
+    widget.step_index, widget.step_id, widget.shown = index, step_id, shown
+    return widget
 
 
 class StepForm(VerticalScroll):
@@ -115,6 +132,7 @@ class StepForm(VerticalScroll):
     StepForm Input { margin: 0 0 0 2; }
     StepForm Select { margin: 0 0 0 2; }
     StepForm Input.-invalid { background: $error 30%; }
+    StepForm .or { margin: 0 0 0 2; color: $text-muted; }
     """
 
     def __init__(self, **kwargs):
@@ -127,12 +145,15 @@ class StepForm(VerticalScroll):
         self._lock = asyncio.Lock()
         self.index: int | None = None
         self.installed: dict[str, list[str]] = {}
+        self.workspace: Workspace | None = None
+        """Where the robot can put things (the table, its reach), for warnings; None: no warnings."""
 
     def load(self, document: ProgramDocument, index: int | None, installed: dict[str, list[str]],
-             focus: str | None = None) -> None:
+             focus: str | None = None, workspace: Workspace | None = None) -> None:
         """Show step ``index``; rebuilds happen one at a time, after the current refresh, so a burst of
         highlight changes builds the form once."""
         self.document, self.index, self.installed = document, index, installed
+        self.workspace = workspace or self.workspace
         self._focus_after = focus or self._focus_after
         if not self._rebuild_pending:
             self._rebuild_pending = True
@@ -178,17 +199,20 @@ class StepForm(VerticalScroll):
 
     def _field(self, document, index, step, action, name, field) -> list:
         out = [Label(name + ("" if not field.is_required() else " (required)"), classes="field")]
-        doc = (field.description or "").replace("\n", " ")
+        doc = plain_doc(field.description or "")
         value = step.get(name)
+        step_id = step.get("id")
         values = literal_values(field.annotation)
         if values is not None:
-            out.append(literal_select(name, field, value, values))
+            select = literal_select(name, field, value, values)
+            out.append(_bind(select, index, step_id, select.value))
         elif name in PLUGIN_FIELDS and action in ("segment", "generate-grasps"):
             names = list(self.installed.get(PLUGIN_FIELDS[name], []))
             if value and value not in names:
                 names.append(value)
-            out.append(Select([(DEFAULT, DEFAULT)] + [(n, n) for n in names], value=value or DEFAULT,
-                              allow_blank=False, name=f"select:{name}", compact=True))
+            out.append(_bind(Select([(DEFAULT, DEFAULT)] + [(n, n) for n in names], value=value or DEFAULT,
+                                    allow_blank=False, name=f"select:{name}", compact=True),
+                             index, step_id, value or DEFAULT))
         else:
             if name in ("relative_to", "object"):
                 choices = frame_choices(document, index, name, action)
@@ -199,14 +223,25 @@ class StepForm(VerticalScroll):
                     select = Select(options, value=current, prompt="choose a frame or object…", name=f"frame:{name}",
                                     compact=True)
                     select.frame_choices = choices
-                    out.append(select)
-            out.append(Input(yaml_text(value), placeholder=yaml_text(field.get_default()) if not field.is_required()
-                             else "", name=f"field:{name}", compact=True))
+                    out.append(_bind(select, index, step_id, current))
+                    out.append(Static("or type it (YAML):", classes="or"))
+            out.append(_bind(Input(yaml_text(value), placeholder=yaml_text(field.get_default()) if not field.is_required()
+                                   else "", name=f"field:{name}", compact=True, select_on_focus=False),
+                             index, step_id, value))
         if doc:
             out.append(Static(doc, classes="doc"))
         self._next_problems[name] = Static("", classes="problem -empty")
         out.append(self._next_problems[name])
         return out
+
+    def _current_widget(self, widget) -> bool:
+        """Whether ``widget`` belongs to the form as it is now (not a stale one from a previous build) and
+        was built for the step at its index."""
+        if self.document is None or widget.parent is not self:
+            return False
+        index = getattr(widget, "step_index", None)
+        return index is not None and 0 <= index < len(self.document.steps) and \
+            self.document.steps[index].get("id") == widget.step_id
 
     # -- validation -------------------------------------------------------------------------------
     def candidate(self, key: str, value: Any) -> dict:
@@ -238,17 +273,18 @@ class StepForm(VerticalScroll):
         if self.document is None or self.index is None or self.index >= len(self.document.steps):
             return
         data = self.document.data
+        warnings = step_warnings(data["steps"][self.index], self.workspace) if self.workspace else {}
         for field, widget in self._problems.items():
             if field == key and mine is not None:
                 messages = mine
             else:
                 messages, _ = self.problems_for(data, field)
-            _set_problem(widget, messages)
+            _set_problem(widget, messages, warnings.get(field, []))
 
     def on_input_changed(self, event: Input.Changed) -> None:
         event.stop()
         key = (event.input.name or "").removeprefix("field:")
-        if self.document is None or self.index is None or key not in self._problems:
+        if not self._current_widget(event.input) or event.input.step_index != self.index or key not in self._problems:
             return
         try:
             value = parse_text(event.value)
@@ -256,20 +292,22 @@ class StepForm(VerticalScroll):
             event.input.add_class("-invalid")
             _set_problem(self._problems[key], [str(exc)])
             return
-        mine, _ = self.problems_for(self.candidate(key, value), key)
+        candidate = self.candidate(key, value)
+        mine, _ = self.problems_for(candidate, key)
         event.input.set_class(bool(mine), "-invalid")
-        _set_problem(self._problems[key], mine)
+        warnings = step_warnings(candidate["steps"][self.index], self.workspace) if self.workspace else {}
+        _set_problem(self._problems[key], mine, warnings.get(key, []))
 
     def _commit(self, inp: Input) -> None:
         key = (inp.name or "").removeprefix("field:")
-        if self.document is None or self.index is None or self.index >= len(self.document.steps):
+        if not self._current_widget(inp):
             return
         try:
             value = parse_text(inp.value)
         except ValueError:
             return
-        if value != self.document.steps[self.index].get(key):
-            self.post_message(FieldCommitted(self.index, key, value))
+        if value != self.document.steps[inp.step_index].get(key):
+            self.post_message(FieldCommitted(inp.step_index, key, value))
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         event.stop()
@@ -282,8 +320,10 @@ class StepForm(VerticalScroll):
     def on_select_changed(self, event: Select.Changed) -> None:
         event.stop()
         sid = event.select.name or ""
-        if self.document is None or self.index is None or event.value is Select.NULL:
-            return
+        if event.value is Select.NULL or not self._current_widget(event.select) or event.value == event.select.shown:
+            return  # no choice, a stale drop-down, or the value it was built with (sent when mounted)
+        index = event.select.step_index
+        event.select.shown = event.value
         if sid.startswith("select:"):
             key = sid.removeprefix("select:")
             value = None if event.value == DEFAULT else event.value
@@ -295,7 +335,7 @@ class StepForm(VerticalScroll):
             value = event.select.choice_values[event.value]
         else:
             return
-        step = self.document.steps[self.index]
+        step = self.document.steps[index]
         model = STEP_MODELS.get(step.get("action"))
         field = model.model_fields.get(key) if model else None
         current = step.get(key, None if field is None or field.is_required() else field.get_default())
@@ -303,4 +343,4 @@ class StepForm(VerticalScroll):
             if sid.startswith("choice:") and field is not None and not field.is_required() and \
                     value == field.get_default():
                 value = None  # the default: remove the key, as emptying a text field does
-            self.post_message(FieldCommitted(self.index, key, value))
+            self.post_message(FieldCommitted(index, key, value))
