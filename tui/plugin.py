@@ -24,7 +24,9 @@ def pbd_add_commands(commands: "argparse._SubParsersAction", bench: "argparse._S
         "--programs", type=Path, default=Path("programs"), metavar="DIR", help="the program library (default: programs/)"
     )
     parser.add_argument("--runs", type=Path, default=Path("runs"), metavar="DIR", help="where run records go (default: runs/)")
-    parser.add_argument("--seed", type=int, default=0, metavar="N", help="the simulator seed (default: 0)")
+    parser.add_argument("--seed", type=int, default=None, metavar="N",
+                        help="change the scene by this seed (objects moved, distractors added) for demonstrations "
+                             "and as the Run screen's default (default: the scene as written, as `pbd run` does)")
     parser.add_argument("--scene", metavar="SCENE", help="scene for new demonstrations (default: the backend's)")
     parser.add_argument("--backend", default="sim", metavar="NAME", help="robot backend (default: sim)")
     parser.set_defaults(func=_run_tui)

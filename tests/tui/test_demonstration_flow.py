@@ -85,12 +85,12 @@ async def _scenario(make_app, tmp_path):
         await pilot.press("enter")
         await wait_idle(pilot)
         assert demo_screen.demo.state.held is None, "the object was placed"
-        await pilot.press("ctrl+s")
-        await pilot.pause()
+        await save(pilot, "Put the red box down")
 
         saved = yaml.safe_load((tmp_path / "programs" / "mug-to-tray.yaml").read_text())
         assert [s["action"] for s in saved["steps"]] == ["look", "segment", "generate-grasps", "select-grasp", "place"]
-        assert {**PluginChoice().model_dump(), **saved["plugins"]} == TEST_PLUGINS, "defaults are left out"
+        assert saved["plugins"] == {**PluginChoice().model_dump(), **TEST_PLUGINS}, "the plugins used, all three"
+        assert saved["description"] == "Put the red box down", "the description asked for on the first save"
         assert saved["steps"][3]["demonstrated"]["position_m"], "the demonstrated grasp is recorded"
         place_xy = saved["steps"][4]["position_m"]
         assert 0.45 < place_xy[0] < 1.05 and -0.5 < place_xy[1] < 0.5, "placed on the table"
@@ -134,7 +134,7 @@ async def _scenario(make_app, tmp_path):
 
     saved = yaml.safe_load((tmp_path / "programs" / "mug-to-tray.yaml").read_text())
     assert saved["steps"][4] == {"id": "place-1", "action": "place", "position_m": [0.68, -0.05]}
-    assert list(saved) == ["version", "name", "scene", "plugins", "steps"]
+    assert list(saved) == ["version", "name", "description", "scene", "plugins", "steps"]
     assert saved["scene"] == "fake-table", "the first of the backend's scenes by default"
     records = list((tmp_path / "runs" / "mug-to-tray").glob("*-seed7/record.json"))
     assert len(records) == 1, "the run wrote its record"
@@ -169,8 +169,7 @@ def test_place_relative_to_another_object(make_app, tmp_path, monkeypatch):
             await wait_until(pilot, lambda: screen_name(app) == "DemonstrateScreen")
             await wait_idle(pilot)
             assert demo.steps[-1].action == "place"
-            await pilot.press("ctrl+s")
-            await pilot.pause()
+            await save(pilot)
 
     asyncio.run(scenario())
     step = yaml.safe_load((tmp_path / "programs" / "on-slab.yaml").read_text())["steps"][-1]
@@ -178,6 +177,16 @@ def test_place_relative_to_another_object(make_app, tmp_path, monkeypatch):
     assert step["offset_m"] == [0.0, 0.02, 0.0]
     slab_top = doubles.BACKEND.opened[-1].objects[0].bottom_z_m
     assert abs(slab_top - (doubles.TABLE_Z_M + 0.03)) < 0.005, "the box was put on top of the slab"
+
+
+async def save(pilot, description: str = "") -> None:
+    """ctrl+s in Demonstrate; the first save asks for a description (Enter with none: no description)."""
+    await pilot.press("ctrl+s")
+    await wait_until(pilot, lambda: screen_name(pilot.app) == "PromptScreen", what="the description question")
+    pilot.app.screen.query_one("Input").value = description
+    await pilot.press("enter")
+    await wait_until(pilot, lambda: screen_name(pilot.app) == "DemonstrateScreen")
+    await pilot.pause()
 
 
 def test_scene_is_chosen_before_recording(make_app, tmp_path, monkeypatch):
@@ -197,8 +206,7 @@ def test_scene_is_chosen_before_recording(make_app, tmp_path, monkeypatch):
             screen.query_one("#scene-select").value = "fake-table"
             await pilot.pause()
             assert screen.scene == "fake-other", "no scene change once something is recorded"
-            await pilot.press("ctrl+s")
-            await pilot.pause()
+            await save(pilot)
 
     asyncio.run(scenario())
     saved = yaml.safe_load((tmp_path / "programs" / "scened.yaml").read_text())

@@ -1,5 +1,7 @@
 """Demonstrate: a live session with the robot. Look, segment, pick an object, choose among its ranked
-grasps, place it; every action is executed at once and appended to the program being recorded."""
+grasps, place it; every action is executed at once and appended to the program being recorded. The
+camera view refreshes after every action without recording anything; ctrl+z takes the last recorded
+step out of the program."""
 
 from __future__ import annotations
 
@@ -10,12 +12,15 @@ from textual.screen import Screen
 from textual.widgets import Footer, Header, Label, Select, Static
 
 from pbd.errors import UnreachableError
+from pbd.loader import save_program
 from pbd.program import PluginChoice
 from tui.messages import SceneClicked
 from tui.render.scene import pixel_point_m
+from tui.screens.choice import ChoiceScreen
 from tui.screens.confirm import ConfirmScreen
 from tui.screens.grasp_selection import GraspSelectionScreen
 from tui.screens.place import PlaceChoice, PlaceScreen
+from tui.screens.prompt import PromptScreen
 from tui.screens.robot_work import RobotWork
 from tui.services import library
 from tui.services.demonstration import Demonstration
@@ -32,7 +37,8 @@ CURSOR_STEP_PX = 2.0
 class DemonstrateScreen(RobotWork, Screen):
     TITLE = "Demonstrate"
     DEFAULT_CSS = """
-    DemonstrateScreen #side { width: 58; }
+    DemonstrateScreen #side { width: 2fr; max-width: 58; min-width: 30; }
+    DemonstrateScreen #scene { width: 3fr; }
     DemonstrateScreen #status { height: 1; padding: 0 1; background: $boost; }
     DemonstrateScreen #next { height: auto; padding: 0 1; color: $text-muted; }
     DemonstrateScreen #scenerow { height: 1; padding: 0 1; }
@@ -42,8 +48,10 @@ class DemonstrateScreen(RobotWork, Screen):
         Binding("l", "look", "Look"),
         Binding("s", "segment", "Segment"),
         Binding("g", "grasps", "Generate grasps"),
-        Binding("p", "place_cursor", "Place at cursor"),
-        Binding("P", "place_dialog", "Place at… / on object"),
+        Binding("p", "place_cursor", "Place"),
+        Binding("P", "place_dialog", "Place at…"),
+        Binding("v", "view", "Refresh view"),
+        Binding("ctrl+z", "undo", "Undo step"),
         Binding("ctrl+s", "save", "Save"),
         Binding("escape", "leave", "Back"),
         *[Binding(str(n), f"pick({n})", f"Pick object {n}", show=False) for n in range(1, 10)],
@@ -69,6 +77,9 @@ class DemonstrateScreen(RobotWork, Screen):
         self.placing = False
         self.saved_path = None
         self.saved_count = 0
+        self.saved_steps: list = []
+        """The steps as last saved (unsaved work: the recorded steps differ from these)."""
+        self.description = ""
         self.notes: list[str] = []
 
     def compose(self) -> ComposeResult:
@@ -79,7 +90,7 @@ class DemonstrateScreen(RobotWork, Screen):
         yield Header()
         with Horizontal():
             scene = SceneView("Press l to look at the table.", id="scene")
-            scene.border_title = "camera"
+            scene.border_title = "camera (live)"
             yield scene
             with Vertical(id="side"):
                 scenes = scene_names(self.app.backend, self._backend())
@@ -112,7 +123,7 @@ class DemonstrateScreen(RobotWork, Screen):
             return None
 
     def on_mount(self) -> None:
-        self.sub_title = self.program_name
+        self.sub_title = self._where()
         self._hint()
         self._start()
 
@@ -121,6 +132,7 @@ class DemonstrateScreen(RobotWork, Screen):
         if backend is None:
             return
         old, self.session = self.session, RobotSession(backend, self.scene, app.seed)
+        self.saved_steps, self.saved_count = [], 0
         session = self.session
 
         def start():
@@ -136,8 +148,20 @@ class DemonstrateScreen(RobotWork, Screen):
         self.demo = demo
         self.scene_view.show(None)
         self.objects.show(None)
-        where = f"scene {self.scene}" if self.scene else "the backend's default scene"
-        self.notify(f"The robot is ready ({self.app.backend}, {where}). Press l to look at the table.")
+        self.sub_title = self._where()
+        self.notify(f"The robot is ready ({self.app.backend}, {self._where()}). Press l to look at the table.")
+
+    def _where(self) -> str:
+        scene = f"scene {self.scene}" if self.scene else "the backend's default scene"
+        seed = "as written" if self.app.seed is None else f"changed by seed {self.app.seed}"
+        return f"{self.program_name} · {scene}, {seed}"
+
+    def unsaved_work(self) -> str | None:
+        """What quitting now would lose (None: nothing)."""
+        if self.demo is not None and self.demo.steps and self.demo.steps != self.saved_steps:
+            n = len(self.demo.steps)
+            return f"{n} recorded step{'s' if n != 1 else ''} of {self.program_name} (not saved)"
+        return None
 
     def on_select_changed(self, event: Select.Changed) -> None:
         if event.select.id != "scene-select" or event.value is Select.NULL or event.value == self.scene:
@@ -171,8 +195,20 @@ class DemonstrateScreen(RobotWork, Screen):
     def _refresh(self) -> None:
         demo = self.demo
         rows = [(s.id, s.action, note, "ok") for s, note in zip(demo.steps, self.notes)]
-        self.query_one(StepList).show(rows)
+        self.query_one(StepList).show(rows, keep=False)
         self._hint()
+
+    def _show_view(self) -> None:
+        """The camera's latest image; the objects drawn on it while it is the recorded look's."""
+        demo = self.demo
+        if demo is None or demo.view is None:
+            return
+        recorded = demo.view_is_recorded
+        self.scene_view.show(demo.view, demo.state.segmentation if recorded else None,
+                             selected=self.objects.selected_id if recorded else None, cursor_px=None,
+                             grasps=[], chosen=None)
+        self.scene_view.border_title = "camera (live)" if recorded or not demo.steps else \
+            f"camera (live, after {demo.steps[-1].id})"
 
     def _hint(self) -> None:
         demo = self.demo
@@ -180,6 +216,8 @@ class DemonstrateScreen(RobotWork, Screen):
             text = "Next: l to look at the table."
         elif demo.state.segmentation is None:
             text = "Next: s to segment the scene into objects."
+        elif demo.state.held is None and demo.steps and demo.steps[-1].action == "place":
+            text = "Placed. Next: l and s to see the objects as they are now, or ctrl+s to save."
         elif demo.state.held is None:
             text = "Next: pick an object (1-9, ↑↓ or click), then g to generate grasps."
         else:
@@ -204,10 +242,27 @@ class DemonstrateScreen(RobotWork, Screen):
             self.in_robot("look at the table", self.demo.look, self._looked)
 
     def _looked(self, summary: str) -> None:
-        state = self.demo.state
-        self.scene_view.show(state.cloud, None, selected=None, cursor_px=None, grasps=[], chosen=None)
         self.objects.show(None)
+        self._show_view()
         self._record(summary)
+
+    def action_view(self) -> None:
+        """A new camera image, recording nothing."""
+        if self._ready():
+            self.in_robot("refresh the camera view", self.demo.refresh_view, lambda _: self._show_view())
+
+    def action_undo(self) -> None:
+        if self.demo is None or not self.demo.steps:
+            self.notify("Nothing recorded to undo.")
+            return
+        if self.placing:
+            self.action_leave()
+        removed = self.demo.undo()
+        del self.notes[len(self.demo.steps):]
+        self._refresh()
+        ids = ", ".join(s.id for s in removed)
+        self.notify(f"Removed {ids} from the program. The robot and the objects stay where they are.",
+                    title="undone")
 
     def action_segment(self) -> None:
         if self._ready():
@@ -216,7 +271,9 @@ class DemonstrateScreen(RobotWork, Screen):
     def _segmented(self, summary: str) -> None:
         state = self.demo.state
         self.objects.show(state.segmentation, state.up)
-        self.scene_view.show(state.cloud, state.segmentation, selected=self.objects.selected_id)
+        if not self.demo.view_is_recorded:  # segmenting the recorded look: show what was segmented
+            self.demo.view, self.demo.view_is_recorded = state.cloud, True
+        self._show_view()
         self._record(summary)
 
     def action_pick(self, number: int) -> None:
@@ -234,8 +291,16 @@ class DemonstrateScreen(RobotWork, Screen):
             self.action_grasps()
 
     def on_scene_clicked(self, message: SceneClicked) -> None:
-        if self.placing:
+        """A click on an object picks it; holding an object, a click elsewhere puts the place cursor there
+        (no need to press p first)."""
+        holding = self.demo is not None and self.demo.state.held is not None
+        if self.placing or (holding and (message.segment_id is None or not self.demo.view_is_recorded)):
+            if not self.placing:
+                self.placing = True
+                self.set_focus(None)
+                self._hint()
             self.scene_view.set(cursor_px=(message.u, message.v))
+            self._show_cursor_point()
         elif message.segment_id is not None:
             self.action_pick(message.segment_id)
 
@@ -262,7 +327,7 @@ class DemonstrateScreen(RobotWork, Screen):
             self.notify("No grasp selected; nothing recorded.")
             return
         grasp = self.demo.pending.grasp_set.ranked[choice].grasp
-        self.in_robot(f"execute grasp {choice + 1}", lambda: self.demo.select_grasp(choice),
+        self.in_robot(f"execute grasp {choice + 1}", lambda: self.demo.then_refresh(self.demo.select_grasp, choice),
                       lambda summary: self._grasped(summary, grasp), self._grasp_failed)
 
     def _grasp_failed(self, exc: BaseException) -> None:
@@ -276,7 +341,7 @@ class DemonstrateScreen(RobotWork, Screen):
 
     def _grasped(self, summary: str, grasp) -> None:
         self.notes.append("(object landmark recorded)")
-        self.scene_view.set(chosen=grasp)
+        self._show_view()
         self._record(summary)
 
     # -- placing ----------------------------------------------------------------------------------
@@ -287,7 +352,7 @@ class DemonstrateScreen(RobotWork, Screen):
             self.notify("The hand holds nothing: pick an object and select a grasp first.", severity="warning")
             return
         if not self.placing:
-            h, w = self.demo.state.cloud.shape
+            h, w = self._view_cloud().shape
             self.placing = True
             self.scene_view.set(cursor_px=(w / 2, h * 0.6))
             self.set_focus(None)  # the arrows now move the cursor
@@ -302,17 +367,24 @@ class DemonstrateScreen(RobotWork, Screen):
                 objects.highlighted = ((objects.highlighted or 0) + (1 if dy > 0 else -1)) % objects.option_count
             return
         u, v = self.scene_view.cursor_px
-        h, w = self.demo.state.cloud.shape
+        h, w = self._view_cloud().shape
         self.scene_view.set(cursor_px=(min(max(u + dx * CURSOR_STEP_PX, 0), w - 1),
                                        min(max(v + dy * CURSOR_STEP_PX, 0), h - 1)))
-        point = pixel_point_m(self.demo.state.cloud, self.scene_view.cursor_px)
+        self._show_cursor_point()
+
+    def _view_cloud(self):
+        """The image the cursor moves on: the live view (where things are now)."""
+        return self.demo.view if self.demo.view is not None else self.demo.state.cloud
+
+    def _show_cursor_point(self) -> None:
+        point = pixel_point_m(self._view_cloud(), self.scene_view.cursor_px)
         if point is not None:
-            self.set_status(f"cursor at ({point[0]:.2f}, {point[1]:.2f}, {point[2]:.2f}) m")
+            self.set_status(f"cursor at ({point[0]:.2f}, {point[1]:.2f}, {point[2]:.2f}) m · Enter places")
 
     def action_confirm(self) -> None:
         if not self.placing:
             return
-        point = pixel_point_m(self.demo.state.cloud, self.scene_view.cursor_px)
+        point = pixel_point_m(self._view_cloud(), self.scene_view.cursor_px)
         if point is None:
             self.notify("Nothing under the cursor: move it onto the table.", severity="warning")
             return
@@ -329,36 +401,67 @@ class DemonstrateScreen(RobotWork, Screen):
 
     def _place(self, choice: PlaceChoice) -> None:
         self.placing = False
+        demo = self.demo
         if choice.relative_to == "table":
-            fn, what = (lambda: self.demo.place_on_table(choice.xy_m)), "place on the table"
+            fn, what = (lambda: demo.then_refresh(demo.place_on_table, choice.xy_m)), "place on the table"
         else:
-            fn, what = (lambda: self.demo.place_on_object(choice.segment_id, choice.offset_m)), \
+            fn, what = (lambda: demo.then_refresh(demo.place_on_object, choice.segment_id, choice.offset_m)), \
                 f"place relative to object {choice.segment_id}"
         self.in_robot(what, fn, self._placed, lambda exc: self._hint())
 
     def _placed(self, summary: str) -> None:
-        self.scene_view.set(cursor_px=None, chosen=None)
+        self._show_view()  # where it landed, without recording a look
         self._record(summary)
-        self.notify("Look again (l) to see where it landed, pick another object, or ctrl+s to save.")
 
     # -- saving and leaving -----------------------------------------------------------------------
     def action_save(self) -> None:
         if self.demo is None or not self.demo.steps:
             self.notify("Nothing recorded yet.", severity="warning")
             return
-        path = library.program_path(self.app.programs_dir, self.program_name)
+        if self.saved_path is None and not self.description:
+            def described(text: str | None) -> None:
+                if text is not None:
+                    self.description = text
+                    self._save_as(self.program_name)
+
+            self.app.push_screen(PromptScreen(f"What does {self.program_name} do? (saved as its description)", "",
+                                              hint="Enter to save (empty: no description), Escape to cancel"),
+                                 described)
+        else:
+            self._save_as(self.program_name)
+
+    def _save_as(self, name: str) -> None:
+        path = library.program_path(self.app.programs_dir, name)
         if path.exists() and path != self.saved_path:
-            self.app.push_screen(ConfirmScreen(f"{path} exists. Replace it with this demonstration?",
-                                               yes="Replace", no="Keep"),
-                                 lambda yes: yes and self._save(path))
+            def answered(choice: str | None) -> None:
+                if choice == "replace":
+                    self._save(path)
+                elif choice == "other":
+                    self._ask_name()
+
+            self.app.push_screen(ChoiceScreen(f"{path} exists.", [("replace", "Replace it"),
+                                                                  ("other", "Save under another name"),
+                                                                  ("keep", "Keep it, don't save")]), answered)
         else:
             self._save(path)
 
-    def _save(self, path) -> None:
-        from pbd.loader import save_program
+    def _ask_name(self) -> None:
+        def check(text: str) -> str:
+            name = library.check_name(text)
+            return f"{name}.yaml exists too" if library.program_path(self.app.programs_dir, name).exists() else ""
 
+        def named(name: str | None) -> None:
+            if name:
+                self.program_name = name
+                self.query_one(StepList).border_title = f"recorded: {name}"
+                self.sub_title = self._where()
+                self._save_as(name)
+
+        self.app.push_screen(PromptScreen("Save the demonstration as:", f"{self.program_name}-2", check), named)
+
+    def _save(self, path) -> None:
         try:
-            program = self.demo.program(self.program_name, scene=self.scene)
+            program = self.demo.program(self.program_name, description=self.description, scene=self.scene)
             path.parent.mkdir(parents=True, exist_ok=True)
             save_program(program, path)
         except Exception as exc:
@@ -366,6 +469,7 @@ class DemonstrateScreen(RobotWork, Screen):
             return
         self.saved_path = path
         self.saved_count = len(program.steps)
+        self.saved_steps = list(self.demo.steps)
         self.notify(f"Saved {len(program.steps)} steps to {path}. Escape returns to the library.",
                     title="saved")
 
@@ -375,8 +479,7 @@ class DemonstrateScreen(RobotWork, Screen):
             self.scene_view.set(cursor_px=None)
             self._hint()
             return
-        unsaved = self.demo is not None and len(self.demo.steps) != self.saved_count
-        if unsaved:
+        if self.unsaved_work():
             self.app.push_screen(ConfirmScreen("Leave without saving the recorded steps?", yes="Leave", no="Stay"),
                                  lambda yes: yes and self.dismiss())
         else:

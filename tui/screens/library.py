@@ -11,6 +11,7 @@ from tui.screens.confirm import ConfirmScreen
 from tui.screens.prompt import PromptScreen
 from tui.services import library
 from tui.widgets.program_table import ProgramTable
+from tui.widgets.run_history import RunHistory
 
 
 class LibraryScreen(Screen):
@@ -19,13 +20,13 @@ class LibraryScreen(Screen):
     LibraryScreen #where { height: 1; padding: 0 1; color: $text-muted; }
     """
     BINDINGS = [
-        Binding("n", "new", "New (demonstrate)"),
-        Binding("enter,o", "open", "Open / edit"),
-        Binding("d", "demonstrate", "Demonstrate"),
+        Binding("n", "new", "New"),
+        Binding("enter,o", "open", "Edit", key_display="⏎"),
         Binding("r", "run", "Run"),
-        Binding("c", "duplicate", "Duplicate"),
+        Binding("d", "demonstrate", "Demo again"),
+        Binding("c", "duplicate", "Copy"),
         Binding("m", "rename", "Rename"),
-        Binding("delete,x", "delete", "Delete"),
+        Binding("delete,x", "delete", "Delete", key_display="x"),
         Binding("f5", "refresh", "Refresh"),
     ]
 
@@ -33,7 +34,8 @@ class LibraryScreen(Screen):
         yield Header()
         yield Static(id="where")
         yield ProgramTable(id="programs")
-        yield Footer()
+        yield RunHistory(id="history")
+        yield Footer(compact=True)
 
     def on_mount(self) -> None:
         self.action_refresh()
@@ -47,13 +49,22 @@ class LibraryScreen(Screen):
 
     def action_refresh(self, select: str | None = None) -> None:
         app = self.app
-        entries = library.scan(app.programs_dir, app.runs_dir)
+        entries = library.scan(app.programs_dir, app.runs_dir, app.known_plugins())
         self.table.show(entries, select)
+        self._show_history()
         n = len(entries)
         self.query_one("#where", Static).update(
-            f"{n} program{'s' if n != 1 else ''} in {app.programs_dir}/  ·  "
-            + (f"runs in {app.runs_dir}/  ·  " if app.runs_dir else "runs are not recorded  ·  ")
-            + "n: demonstrate a new program, Enter: open, F1: help")
+            f"{n} program{'s' if n != 1 else ''} in {app.programs_dir}/ · "
+            + (f"runs in {app.runs_dir}/ · " if app.runs_dir else "runs not recorded · ")
+            + "n new, Enter edit, F1 help")
+
+    def _show_history(self) -> None:
+        entry = self.table.current
+        runs = library.run_history(self.app.runs_dir, entry.name) if entry is not None else []
+        self.query_one(RunHistory).show(entry, runs)
+
+    def on_data_table_row_highlighted(self, event) -> None:
+        self._show_history()
 
     def _current(self):
         entry = self.table.current

@@ -54,10 +54,10 @@ class PlaceScreen(ModalScreen[PlaceChoice | None]):
     def compose(self) -> ComposeResult:
         with Vertical():
             yield Label("Place the held object at:")
-            yield Input(f"{self.default_xy[0]:.2f}, {self.default_xy[1]:.2f}", id="target")
+            yield Input(f"{self.default_xy[0]:.2f}, {self.default_xy[1]:.2f}", id="target", select_on_focus=False)
             yield Label("x, y on the table (base frame, metres), or #N to place relative to object N", classes="hint")
             yield Label("Offset from object N's centre (x, y, z metres; z is extra height):")
-            yield Input("0, 0, 0", id="offset")
+            yield Input("0, 0, 0", id="offset", select_on_focus=False)
             yield Label("", id="problem")
             yield Label("Enter to place, Escape to cancel", classes="hint")
 

@@ -29,7 +29,7 @@ class PromptScreen(ModalScreen[str | None]):
     def compose(self) -> ComposeResult:
         with Vertical():
             yield Label(self.question)
-            yield Input(self.value, id="answer")
+            yield Input(self.value, id="answer", select_on_focus=False)  # typing adds to the text, not replaces it
             yield Label("", id="problem")
             yield Label(self.hint, id="hint")
 

@@ -8,6 +8,12 @@ Grasping is two calls: :meth:`generate_grasps` proposes ranked candidates (the s
 :meth:`select_grasp` executes the user's choice, records the preference (the executor calls the
 ``pbd_grasp_selected`` hook) and appends both steps, the select-grasp step carrying the demonstrated
 grasp in the object's frame.
+
+The camera view the screen shows is live: after every action :meth:`refresh_view` captures a new
+image without touching the executor's state and without recording a step (a ``look`` step is
+recorded only when the user asks for one, as on replay the next step works on what the last recorded
+look saw). :meth:`undo` takes the last recorded step (a grasp: both of its steps) out of the program;
+the robot and the objects stay where they are.
 """
 
 from __future__ import annotations
@@ -19,7 +25,8 @@ import numpy as np
 from pbd.errors import PbdError, StepFailed
 from pbd.executor import StepExecutor, grasp_in_object_frame
 from pbd.landmark import landmark_from_segment
-from pbd.program import GenerateGraspsStep, LookStep, PlaceStep, Program, SegmentStep, SelectGraspStep
+from pbd.cloud import PointCloud
+from pbd.program import GenerateGraspsStep, LookStep, PlaceStep, PluginChoice, Program, SegmentStep, SelectGraspStep
 from pbd.segment import Segment
 from pbd.state import GraspSet
 
@@ -35,11 +42,16 @@ class Pending:
 class Demonstration:
     """The steps recorded so far and the executor that carried them out."""
 
-    def __init__(self, robot, registry, plugins: dict[str, str], program_name: str, seed: int = 0):
-        self.executor = StepExecutor(robot, registry, dict(plugins), chooser_source="user", seed=seed,
+    def __init__(self, robot, registry, plugins: dict[str, str], program_name: str, seed: int | None = None):
+        self.executor = StepExecutor(robot, registry, dict(plugins), chooser_source="user", seed=seed or 0,
                                      program_name=program_name)
+        self.robot = robot
         self.steps: list = []
         self.pending: Pending | None = None
+        self.view: PointCloud | None = None
+        """The camera's latest image (live), or None before the first look."""
+        self.view_is_recorded = False
+        """Whether :attr:`view` is the image the last recorded look captured (segmentation drawn on it)."""
 
     @property
     def state(self):
@@ -69,7 +81,35 @@ class Demonstration:
         step = LookStep(id=self._id("look"), action="look", target=target)
         summary, _ = self.executor.look(step)
         self.steps.append(step)
+        self.view, self.view_is_recorded = self.state.cloud, True
         return summary
+
+    def refresh_view(self) -> PointCloud | None:
+        """Capture a new camera image at the last look's target (the table before any), without
+        recording a step or changing what the next recorded step works on."""
+        target = self.state.look_target if self.state.look_target is not None else "table"
+        self.view, self.view_is_recorded = self.robot.look(target), False
+        return self.view
+
+    def then_refresh(self, action, *args):
+        """``action(*args)``, then :meth:`refresh_view`; the action's result (one robot-thread call)."""
+        result = action(*args)
+        try:
+            self.refresh_view()
+        except PbdError:
+            pass  # the action happened; an image that cannot be taken only leaves the view older
+        return result
+
+    def undo(self) -> list:
+        """Remove the last recorded step from the program (a select-grasp together with its
+        generate-grasps) and return the removed steps, [] when there are none. The robot is not moved
+        back: an object picked or placed stays where it is."""
+        if not self.steps:
+            return []
+        removed = [self.steps.pop()]
+        if removed[0].action == "select-grasp" and self.steps and self.steps[-1].action == "generate-grasps":
+            removed.insert(0, self.steps.pop())
+        return removed
 
     def segment(self, segmenter: str | None = None) -> str:
         step = SegmentStep(id=self._id("segment"), action="segment", segmenter=segmenter)
@@ -130,11 +170,17 @@ class Demonstration:
         return summary
 
     def program(self, name: str, description: str = "", scene: str | None = None, plugins: dict | None = None) -> Program:
-        """The recorded steps as a program (raises when there are none)."""
+        """The recorded steps as a program (raises when there are none). The plugins are written out
+        in full, even where they equal the defaults, so the file says what the demonstration used."""
         if not self.steps:
             raise StepFailed("", "save", "nothing recorded yet: look at the table first")
-        return Program(version=1, name=name, description=description, scene=scene,
-                       plugins=plugins or self.executor.plugins, steps=list(self.steps))
+        choice = PluginChoice(**(plugins or self.executor.plugins))
+        choice._key_order, choice._flow_style = tuple(type(choice).model_fields), True
+        program = Program(version=1, name=name, description=description, scene=scene, plugins=choice,
+                          steps=list(self.steps))
+        program._key_order = tuple(k for k in ("version", "name", "description", "scene", "plugins", "steps")
+                                   if (k != "scene" or scene is not None) and (k != "description" or description))
+        return program
 
 
 def table_point_ok(point_m: np.ndarray | None) -> bool:

@@ -9,13 +9,14 @@ edited on but not saved.
 from __future__ import annotations
 
 import copy
+import dataclasses
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from pbd.errors import ProgramError, ProgramValidationError
-from pbd.loader import dump_program, parse_program, save_program
+from pbd.loader import dump_program, load_program, parse_program, save_program
 from pbd.program import ACTIONS, Program
 
 TEMPLATES: dict[str, dict[str, Any]] = {
@@ -34,8 +35,11 @@ HISTORY_LIMIT = 200
 
 
 class ProgramDocument:
-    def __init__(self, data: dict[str, Any], path: Path | None, known_plugins=None):
+    def __init__(self, data: dict[str, Any], path: Path | None, known_plugins=None, source_text: str | None = None):
         self.data = data
+        self.source_text = source_text
+        """The file's text as read, when the document was opened from a file that does not validate:
+        while the data is unchanged its errors are reported at the file's own lines."""
         self.path = path
         self.known_plugins = known_plugins
         self._undo: list[dict] = []
@@ -55,10 +59,21 @@ class ProgramDocument:
 
     @classmethod
     def open(cls, path: Path, known_plugins=None) -> "ProgramDocument":
-        """Raises ProgramValidationError when the file does not load."""
-        from pbd.loader import load_program
-
-        return cls.from_program(load_program(path, known_plugins), path, known_plugins)
+        """The program in ``path``. A file that is a YAML mapping with steps but does not validate opens
+        too, with its errors listed (at the file's lines), so it can be fixed here; raises
+        ProgramValidationError only when the file cannot be read as such a mapping."""
+        try:
+            return cls.from_program(load_program(path, known_plugins), path, known_plugins)
+        except ProgramValidationError as exc:
+            try:
+                text = Path(path).read_text(encoding="utf-8")
+                data = yaml.safe_load(text)
+            except (OSError, UnicodeDecodeError, yaml.YAMLError):
+                raise exc from None
+            if not isinstance(data, dict) or not isinstance(data.get("steps", []), list) or \
+                    not all(isinstance(s, dict) for s in data.get("steps") or []):
+                raise
+            return cls(data, path, known_plugins, source_text=text)
 
     # -- state ------------------------------------------------------------------------------------
     @property
@@ -77,12 +92,19 @@ class ProgramDocument:
         return yaml.safe_dump(self.data if data is None else data, sort_keys=False, allow_unicode=True, width=4096)
 
     def check(self, data: dict) -> tuple[Program | None, list[ProgramError]]:
-        """Validate ``data`` as the loader would a file holding it."""
+        """Validate ``data`` as the loader would a file holding it. The messages name the file's lines
+        only while ``data`` is what the file holds; an edited document exists only here, so its messages
+        name the step and the field, not a line."""
         file = str(self.path) if self.path else "<program>"
+        unchanged = self.source_text is not None and data == self.saved_data
         try:
-            return parse_program(self.text(data), file=file, known_plugins=self.known_plugins), []
+            return parse_program(self.source_text if unchanged else self.text(data), file=file,
+                                 known_plugins=self.known_plugins), []
         except ProgramValidationError as exc:
-            return None, list(exc.errors)
+            if unchanged:
+                return None, list(exc.errors)
+            edited = f"{file} (edited)"
+            return None, [dataclasses.replace(e, file=edited, line=None, column=None) for e in exc.errors]
 
     def validate(self) -> list[ProgramError]:
         self.program, self.errors = self.check(self.data)
@@ -207,6 +229,7 @@ class ProgramDocument:
         save_program(program, path)
         self.original = program
         self.path = path
+        self.source_text = None
         self.saved_data = copy.deepcopy(self.data)
         return path
 
