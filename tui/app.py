@@ -154,6 +154,6 @@ class PbdApp(App):
                 seen.add(binding.action)
                 key = binding.key_display or binding.key.split(",")[0]
                 where = getattr(node, "TITLE", None) if isinstance(node, Screen) else None
-                yield SystemCommand(binding.description, f"{where or 'everywhere'} · key {key}",
+                yield SystemCommand(binding.tooltip or binding.description, f"{where or 'everywhere'} · key {key}",
                                     partial(node.run_action, binding.action))
         yield from super().get_system_commands(screen)

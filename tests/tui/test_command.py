@@ -37,7 +37,10 @@ def test_palette_runs_screen_actions(make_app, tmp_path, monkeypatch):
     async def scenario():
         app = make_app()
         async with app.run_test(size=(120, 30)) as pilot:
-            titles = [c.title for c in app.get_system_commands(app.screen)]
+            commands = list(app.get_system_commands(app.screen))
+            titles = [c.title for c in commands]
+            assert not [c.help for c in commands if "Screen:" in c.help], \
+                "the palette names screens by their titles, not by class names"
             for title in ("New (demonstrate)", "Open / edit", "Run", "Duplicate", "Rename", "Delete", "Help"):
                 assert title in titles, f"{title!r} is in the palette"
             await pilot.press("ctrl+p")

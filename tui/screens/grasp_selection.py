@@ -22,7 +22,8 @@ from tui.widgets.grasp_view import GraspView
 class GraspSelectionScreen(Screen[int | None]):
     TITLE = "Grasp Selection"
     DEFAULT_CSS = """
-    GraspSelectionScreen #side { width: 62; }
+    GraspSelectionScreen #side { width: 2fr; max-width: 62; min-width: 30; }
+    GraspSelectionScreen #grasps { width: 3fr; }
     GraspSelectionScreen #about { height: auto; padding: 0 1; border: round $secondary; }
     GraspSelectionScreen #legend { height: auto; padding: 0 1; color: $text-muted; }
     """

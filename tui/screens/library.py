@@ -20,11 +20,11 @@ class LibraryScreen(Screen):
     LibraryScreen #where { height: 1; padding: 0 1; color: $text-muted; }
     """
     BINDINGS = [
-        Binding("n", "new", "New"),
-        Binding("enter,o", "open", "Edit", key_display="⏎"),
+        Binding("n", "new", "New", tooltip="New (demonstrate)"),
+        Binding("enter,o", "open", "Edit", key_display="⏎", tooltip="Open / edit"),
         Binding("r", "run", "Run"),
-        Binding("d", "demonstrate", "Demo again"),
-        Binding("c", "duplicate", "Copy"),
+        Binding("d", "demonstrate", "Demo again", tooltip="Demonstrate again under a new name"),
+        Binding("c", "duplicate", "Copy", tooltip="Duplicate"),
         Binding("m", "rename", "Rename"),
         Binding("delete,x", "delete", "Delete", key_display="x"),
         Binding("f5", "refresh", "Refresh"),

@@ -24,10 +24,12 @@ from tui.widgets.step_list import StepList
 class RunScreen(RobotWork, Screen):
     TITLE = "Run"
     DEFAULT_CSS = """
-    RunScreen #left { width: 56; }
-    RunScreen #seedrow { height: 3; }
-    RunScreen #seedrow Label { padding: 1 1 0 1; width: auto; }
-    RunScreen #seed { width: 14; }
+    RunScreen #left { width: 2fr; max-width: 56; min-width: 30; }
+    RunScreen #right { width: 3fr; }
+    RunScreen #seedrow { height: 1; padding: 0 1; }
+    RunScreen #seedrow Label { width: auto; }
+    RunScreen #seed { width: 8; margin: 0 1; }
+    RunScreen #seedmeaning { color: $text-muted; height: 1; padding: 0 1; }
     RunScreen #outcome { height: auto; padding: 0 1; text-style: bold; }
     RunScreen #outcome.-ok { color: $success; }
     RunScreen #outcome.-bad { color: $error; }
@@ -49,6 +51,8 @@ class RunScreen(RobotWork, Screen):
         self.status: dict[str, tuple[str, str]] = {}
         self.running = False
         self.outcome: RunFinished | None = None
+        self._older: set[str] = set()
+        """Grasp sets and choices made before the last look: not drawn on its image."""
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -56,13 +60,15 @@ class RunScreen(RobotWork, Screen):
             with Vertical(id="left"):
                 with Horizontal(id="seedrow"):
                     yield Label("seed")
-                    yield Input(str(self.app.seed), id="seed", type="integer")
-                    yield Label("e edit · r all · s step · x stop")
+                    yield Input("" if self.app.seed is None else str(self.app.seed), id="seed", type="integer",
+                                placeholder="none", compact=True, select_on_focus=False)
+                    yield Label("(e edits)")
+                yield Static(id="seedmeaning")
                 steps = StepList(id="steps")
                 steps.border_title = "progress"
                 yield steps
                 yield Static(id="outcome")
-            with Vertical():
+            with Vertical(id="right"):
                 scene = SceneView("The scene appears after the look step.", id="scene")
                 scene.border_title = "scene"
                 yield scene
@@ -77,7 +83,18 @@ class RunScreen(RobotWork, Screen):
         self.runner = ProgramRunner(self.app.registry, self.app.backend, self.app.runs_dir,
                                     lambda event: self.post_message(RunEvent(event)))
         self._show_steps()
+        self._show_seed_meaning()
         self.query_one(StepList).focus()
+
+    def _show_seed_meaning(self) -> None:
+        text = self.query_one("#seed", Input).value.strip()
+        meaning = ("empty: the scene as written (as `pbd run`)" if not text else
+                   f"the scene changed by seed {text}: objects moved" if text.lstrip("-").isdigit() else
+                   "a seed is a whole number")
+        self.query_one("#seedmeaning", Static).update(meaning)
+
+    def on_input_changed(self, event: Input.Changed) -> None:
+        self._show_seed_meaning()
 
     def on_unmount(self) -> None:
         if self.runner is not None:
@@ -117,7 +134,7 @@ class RunScreen(RobotWork, Screen):
         if only is None:
             self.status.clear()
             self.query_one(EventLog).clear()
-            self.query_one(SceneView).show(None)
+            self.query_one(SceneView).show(None, grasps=[], chosen=None)
         self._show_steps()
         outcome = self.query_one("#outcome", Static)
         outcome.update("running…")
@@ -144,6 +161,8 @@ class RunScreen(RobotWork, Screen):
 
     def _finished(self, finished: RunFinished | None) -> None:
         self.running = False
+        if finished is not None:
+            self.in_robot("look at the scene as the run left it", self._final_view, self._show_final)
         if self.runner and self.runner.last_record_dir and finished is not None:
             self.set_status(f"record: {self.runner.last_record_dir / 'record.json'}")
 
@@ -166,7 +185,7 @@ class RunScreen(RobotWork, Screen):
             outcome = self.query_one("#outcome", Static)
             if event.success:
                 outcome.update(f"✓ succeeded in {event.duration_s:.1f} s")
-            elif "stopped" in event.reason:
+            elif "stopped on request" in event.reason:
                 outcome.update(f"■ stopped after {event.duration_s:.1f} s; the robot was made safe")
             else:
                 outcome.update(f"✗ failed: {event.reason}")
@@ -177,13 +196,37 @@ class RunScreen(RobotWork, Screen):
         self._show_steps()
 
     def _show_scene(self, action: str) -> None:
+        """The last look's image with what was found on it: the segmentation and the grasps computed on
+        this image (candidates yellow, the executed one green); none left over from an earlier image."""
         state = self.runner.state() if self.runner else None
         if state is None or state.cloud is None:
             return
-        chosen = next(iter(reversed(state.chosen.values())), None)
-        others = [r.grasp for gs in state.grasp_sets.values() for r in gs.ranked[:12]]
-        self.query_one(SceneView).show(state.cloud, state.segmentation, grasps=others,
-                                       chosen=chosen.grasp if chosen else None, selected=None, cursor_px=None)
+        if action == "look":
+            self._older = set(state.grasp_sets) | set(state.chosen)
+        fresh = [k for k in state.grasp_sets if k not in self._older]
+        chosen = next((state.chosen[k] for k in reversed(list(state.chosen)) if k not in self._older), None)
+        others = [r.grasp for k in fresh for r in state.grasp_sets[k].ranked[:12]]
+        view = self.query_one(SceneView)
+        view.border_title = "scene (the last look)"
+        view.show(state.cloud, state.segmentation, grasps=others, chosen=chosen.grasp if chosen else None,
+                  selected=None, cursor_px=None)
+
+    def _final_view(self):
+        """On the robot thread: a camera image of the scene as the run left it (None if there is no robot)."""
+        robot = self.runner.session.robot if self.runner and self.runner.session else None
+        state = self.runner.state() if self.runner else None
+        if robot is None:
+            return None
+        return robot.look(state.look_target if state is not None else "table")
+
+    def _show_final(self, cloud) -> None:
+        if cloud is not None:
+            view = self.query_one(SceneView)
+            view.border_title = "scene at the end of the run"
+            view.show(cloud, None, grasps=[], chosen=None, selected=None, cursor_px=None)
+
+    def unsaved_work(self) -> str | None:
+        return "the run in progress (it is stopped, the robot made safe)" if self.running else None
 
     def action_leave(self) -> None:
         if self.focused is self.query_one("#seed", Input):

@@ -13,20 +13,23 @@ def describe(event) -> Text | None:
     if isinstance(event, RunStarted):
         plugins = ", ".join(f"{k}={v}" for k, v in event.plugins.items())
         seed = "as written" if event.seed is None else f"seed {event.seed}"
-        return Text.assemble(("▶ ", "bold"), (event.program, "bold"), f": {event.n_steps} steps, {plugins}, {seed}")
+        steps = f"{event.n_steps} step{'s' if event.n_steps != 1 else ''}"
+        return Text.assemble(("▶ ", "bold"), (event.program, "bold"), f": {steps}, {plugins}, {seed}")
     if isinstance(event, StepStarted):
         return Text(f"  {event.index + 1}. {event.step_id} ({event.action}) …", style="dim")
     if isinstance(event, StepFinished):
         return Text.assemble(("  ✓ ", "green"), f"{event.step_id} ", (f"{event.duration_s:.2f} s ", "dim"), event.summary)
     if isinstance(event, StepFailed):
-        style = "magenta" if isinstance(event.error, RunStopped) else "red"
-        return Text.assemble((f"  ✗ {event.step_id} ", style), (f"{event.duration_s:.2f} s ", "dim"), str(event.error))
+        mark, style = ("■", "magenta") if isinstance(event.error, RunStopped) else ("✗", "red")
+        return Text.assemble((f"  {mark} {event.step_id} ", style), (f"{event.duration_s:.2f} s ", "dim"), str(event.error))
     if isinstance(event, Notice):
         return Text(f"  ! {event.step_id}: {event.message}", style="yellow")
     if isinstance(event, RunFinished):
         if event.success:
-            return Text(f"■ succeeded in {event.duration_s:.1f} s", style="bold green")
-        return Text(f"■ {event.reason} ({event.duration_s:.1f} s)", style="bold red")
+            return Text(f"✓ succeeded in {event.duration_s:.1f} s", style="bold green")
+        if "stopped on request" in event.reason:
+            return Text(f"■ stopped ({event.duration_s:.1f} s)", style="bold magenta")
+        return Text(f"✗ {event.reason} ({event.duration_s:.1f} s)", style="bold red")
     return None
 
 
