@@ -101,3 +101,59 @@ def test_run_finished(snap_compare, library_app, steady_clock):
 
 def test_help(snap_compare, library_app):
     assert snap_compare(library_app, terminal_size=SIZE, press=["f1", "_"])
+
+
+async def _editor(pilot):
+    await pilot.press("enter")
+    await wait_until(pilot, lambda: screen_name(pilot.app) == "EditorScreen")
+    await pilot.press("end")
+    await pilot.pause(0.3)
+
+
+async def _segmented(pilot):
+    await _demonstrate_until_grasps(pilot)
+    await pilot.press("1")
+    pilot.app.clear_notifications()
+    await pilot.pause()
+
+
+async def _grasps(pilot):
+    await _demonstrate_until_grasps(pilot)
+    await pilot.press("1", "g")
+    await wait_until(pilot, lambda: screen_name(pilot.app) == "GraspSelectionScreen")
+    pilot.app.clear_notifications()
+    await pilot.pause()
+
+
+async def _run(pilot):
+    await pilot.press("r")
+    await wait_until(pilot, lambda: screen_name(pilot.app) == "RunScreen")
+    await pilot.press("r")
+    await wait_until(pilot, lambda: pilot.app.screen.outcome is not None)
+    await wait_idle(pilot)
+    pilot.app.clear_notifications()
+    await pilot.pause(0.1)
+
+
+async def _quit_question(pilot):
+    await _editor(pilot)
+    await pilot.press("x", "ctrl+q")
+    await wait_until(pilot, lambda: screen_name(pilot.app) == "ConfirmScreen")
+    pilot.app.clear_notifications()
+    await pilot.pause()
+
+
+async def _library(pilot):
+    await pilot.pause()
+
+
+SCREENS = {"library": _library, "editor": _editor, "demonstrate": _segmented, "grasps": _grasps, "run": _run,
+           "quit": _quit_question}
+"""What each size snapshot shows, reached by keys from the library."""
+
+
+@pytest.mark.parametrize("size", [(80, 24), (160, 48)], ids=["80x24", "160x48"])
+@pytest.mark.parametrize("screen", list(SCREENS))
+def test_sizes(snap_compare, library_app, steady_clock, screen, size):
+    """Each screen at the smallest supported terminal and a large one: nothing cut off, keys visible."""
+    assert snap_compare(library_app, terminal_size=size, run_before=SCREENS[screen])

@@ -47,11 +47,11 @@ class DemonstrateScreen(RobotWork, Screen):
     BINDINGS = [
         Binding("l", "look", "Look"),
         Binding("s", "segment", "Segment"),
-        Binding("g", "grasps", "Generate grasps"),
-        Binding("p", "place_cursor", "Place"),
-        Binding("P", "place_dialog", "Place at…"),
-        Binding("v", "view", "Refresh view"),
-        Binding("ctrl+z", "undo", "Undo step"),
+        Binding("g", "grasps", "Grasps", tooltip="Generate grasps"),
+        Binding("p", "place_cursor", "Place", tooltip="Place at the cursor"),
+        Binding("P", "place_dialog", "Place at…", tooltip="Place at… / on an object"),
+        Binding("v", "view", "View", tooltip="Refresh the camera view (records nothing)"),
+        Binding("ctrl+z", "undo", "Undo", tooltip="Undo the last recorded step"),
         Binding("ctrl+s", "save", "Save"),
         Binding("escape", "leave", "Back"),
         *[Binding(str(n), f"pick({n})", f"Pick object {n}", show=False) for n in range(1, 10)],
@@ -112,7 +112,7 @@ class DemonstrateScreen(RobotWork, Screen):
                 yield steps
                 yield Static(id="next")
         yield Static(id="status")
-        yield Footer()
+        yield Footer(compact=True)
 
     # -- session ----------------------------------------------------------------------------------
     def _backend(self):

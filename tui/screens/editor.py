@@ -37,18 +37,18 @@ class EditorScreen(Screen):
     there never deletes or moves a step."""
     BINDINGS = [
         Binding("ctrl+s", "save", "Save"),
-        Binding("A", "save_as", "Save as…"),
+        Binding("A", "save_as", "Save as…", show=False),
         Binding("ctrl+z", "undo", "Undo"),
-        Binding("ctrl+y", "redo", "Redo"),
-        Binding("i", "insert", "Insert step"),
-        Binding("c", "copy", "Copy step"),
-        Binding("x,delete", "delete", "Delete step"),
-        Binding("K,ctrl+up", "move(-1)", "Move up"),
-        Binding("J,ctrl+down", "move(1)", "Move down"),
-        Binding("e", "edit", "Edit fields"),
+        Binding("ctrl+y", "redo", "Redo", show=False),
+        Binding("i", "insert", "Insert", tooltip="Insert step"),
+        Binding("c", "copy", "Copy", tooltip="Copy step"),
+        Binding("x,delete", "delete", "Del", key_display="x", tooltip="Delete step"),
+        Binding("K,ctrl+up", "move(-1)", "Up", key_display="K", tooltip="Move step up"),
+        Binding("J,ctrl+down", "move(1)", "Down", key_display="J", tooltip="Move step down"),
+        Binding("e", "edit", "Edit", tooltip="Edit fields", show=False),
         Binding("r", "run", "Run"),
-        Binding("D", "description", "Description"),
-        Binding("S", "scene", "Scene"),
+        Binding("D", "description", "Description", show=False),
+        Binding("S", "scene", "Scene", show=False),
         Binding("escape", "leave", "Back"),
     ]
 
@@ -101,7 +101,7 @@ class EditorScreen(Screen):
                 yield steps
             yield StepForm(id="form")
         yield Static(id="problems")
-        yield Footer()
+        yield Footer(compact=True)
 
     def on_mount(self) -> None:
         self._refresh(select=0)

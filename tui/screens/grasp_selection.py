@@ -28,7 +28,7 @@ class GraspSelectionScreen(Screen[int | None]):
     GraspSelectionScreen #legend { height: auto; padding: 0 1; color: $text-muted; }
     """
     BINDINGS = [
-        Binding("enter", "choose", "Select & execute", priority=True),
+        Binding("enter", "choose", "Select", priority=True, tooltip="Select & execute"),
         Binding("right,n", "move(1)", "Next"),
         Binding("left,p", "move(-1)", "Previous"),
         Binding("b", "best", "Best"),
@@ -50,7 +50,7 @@ class GraspSelectionScreen(Screen[int | None]):
                 yield CandidateTable(self.grasp_set, id="candidates")
                 yield Static("green: the ranker's best · white: highlighted · cyan: the gripper · yellow: others\n"
                              "↑↓ ←→ or a click on an arrow move, b best, Enter select and execute, Escape cancel", id="legend")
-        yield Footer()
+        yield Footer(compact=True)
 
     def on_mount(self) -> None:
         self.query_one(CandidateTable).focus()

@@ -36,10 +36,10 @@ class RunScreen(RobotWork, Screen):
     RunScreen #status { height: 1; padding: 0 1; background: $boost; }
     """
     BINDINGS = [
-        Binding("r", "run", "Run program"),
-        Binding("s", "run_step", "Run step"),
+        Binding("r", "run", "Run all", tooltip="Run program"),
+        Binding("s", "run_step", "Step", tooltip="Run step"),
         Binding("x", "stop", "Stop", priority=True),
-        Binding("e", "edit_seed", "Edit seed"),
+        Binding("e", "edit_seed", "Seed", tooltip="Edit seed"),
         Binding("escape", "leave", "Back"),
     ]
 
@@ -76,7 +76,7 @@ class RunScreen(RobotWork, Screen):
                 log.border_title = "events"
                 yield log
         yield Static(id="status")
-        yield Footer()
+        yield Footer(compact=True)
 
     def on_mount(self) -> None:
         self.sub_title = self.program.name

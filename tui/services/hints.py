@@ -12,7 +12,8 @@ _HINTS: list[tuple[type, str]] = [
     (MotionError, "The robot has been made safe; look again and retry, or choose another grasp."),
     (PluginNotFound, "Choose one of the installed plugins (the lists at the top, or `pbd plugins`)."),
     (PluginFailed, "Try another plugin of that kind, or look again; the plugin's own message is above."),
-    (ProgramValidationError, "Open the program in the editor: the problems are listed there with their lines."),
+    (ProgramValidationError, "Open it from the library (Enter): the editor lists the problems with their lines "
+                             "and you can fix them there."),
     (SceneError, "Choose another scene, or fix the scene file."),
     (RunStopped, ""),
     (StepFailed, "The message says which step and why; adapt the step in the editor, or run it alone to see."),
