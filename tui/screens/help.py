@@ -19,7 +19,8 @@ position) and grasps are recomputed, so they need not be where they were. Each g
 teaches the ranker which grasps you prefer.
 
 Keys for the current screen are in the footer; **ctrl+p** opens the command palette with every action.
-**F1** or **?** opens this help, **Escape** goes back, **ctrl+q** quits.
+**F1** or **?** opens this help, **Escape** goes back, **ctrl+q** (or **ctrl+c**) quits, asking first
+when unsaved edits, unsaved recorded steps or a run would be lost.
 
 ## Library
 The programs in the programs folder, with their last run and its outcome.
@@ -35,7 +36,9 @@ new name · `c` duplicate · `m` rename · `x`/`Delete` delete (asks first) · `
 6. Place it: `p` shows a cursor on the image; move it with the arrows (`shift` for bigger steps) or
    click, then `Enter` or `p` again. `P` lets you type table coordinates instead, or `#N` to place
    relative to object N with an offset (`0, 0, 0` puts it on top of N).
-7. `ctrl+s` saves the program as `programs/<name>.yaml`.
+7. `ctrl+s` saves the program as `programs/<name>.yaml` (the first save asks for a description).
+The camera view refreshes after every grasp and place without recording a look; `v` refreshes it.
+`ctrl+z` removes the last recorded step (the robot stays where it is).
 The segmenter, sampler and ranker are chosen at the top right.
 
 ## Grasp Selection
@@ -48,7 +51,9 @@ candidate's score and its five metrics (lower is better).
 ## Adapt (the editor)
 Steps on the left, the highlighted step's fields on the right. `i` insert a step after the highlighted
 one · `c` copy · `x` delete · `K`/`J` (or `ctrl+↑`/`ctrl+↓`) move · `e` or `Enter` edit the fields ·
-`ctrl+z` undo · `ctrl+y` redo · `ctrl+s` save · `r` run · `D` description · `S` scene. Fields take YAML values such as `[0.7, 0.1]`
+`ctrl+z` undo · `ctrl+y` redo · `ctrl+s` save · `A` save as · `r` run · `D` description · `S` scene.
+The letters act on steps only while the step list has the focus. A place target off the table is
+warned under its field. Fields take YAML values such as `[0.7, 0.1]`
 or `table`; they are checked as you type with the same messages as `pbd validate`, and applied on
 `Enter` or when you leave the field. Fields with a fixed set of values (select-grasp's `strategy`,
 gripper's `command`) are drop-downs, applied as soon as you choose. `relative_to` and `object` can
@@ -56,8 +61,8 @@ be set from a list: a fixed frame or the object of another step. The plugins at 
 generate-grasps steps can override them.
 
 ## Run
-`e` edits the seed (Enter runs with it); `r` runs the whole program on a fresh scene perturbed by
-the seed; `s` runs the highlighted step on
+`e` edits the seed (Enter runs with it; empty, the default: the scene as written, as `pbd run`);
+`r` runs the whole program on a fresh scene; `s` runs the highlighted step on
 the scene as the last run left it. Progress, the event log and the scene with the chosen grasp are
 live. `x` stops at any moment: the robot finishes its current motion, opens its gripper and stows its
 arm; the program is not changed. Run records go to `runs/<program>/<time>-seed<N>/`.
