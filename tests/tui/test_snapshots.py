@@ -93,6 +93,7 @@ def test_run_finished(snap_compare, library_app, steady_clock):
         await wait_until(pilot, lambda: screen_name(pilot.app) == "RunScreen")
         await pilot.press("r")
         await wait_until(pilot, lambda: pilot.app.screen.outcome is not None)
+        await wait_idle(pilot)  # the final look at the scene as the run left it
         pilot.app.clear_notifications()
         await pilot.pause(0.1)
 
