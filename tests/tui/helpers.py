@@ -25,3 +25,13 @@ async def wait_idle(pilot, timeout_s: float = 10.0) -> None:
 
 def screen_name(app) -> str:
     return type(app.screen).__name__
+
+
+async def save(pilot, description: str = "") -> None:
+    """ctrl+s in Demonstrate; the first save asks for a description (Enter with none: no description)."""
+    await pilot.press("ctrl+s")
+    await wait_until(pilot, lambda: screen_name(pilot.app) == "PromptScreen", what="the description question")
+    pilot.app.screen.query_one("Input").value = description
+    await pilot.press("enter")
+    await wait_until(pilot, lambda: screen_name(pilot.app) == "DemonstrateScreen")
+    await pilot.pause()

@@ -15,7 +15,7 @@ import yaml
 from pbd.program import PluginChoice
 from tests.tui import doubles
 from tests.tui.conftest import TEST_PLUGINS
-from tests.tui.helpers import screen_name, wait_idle, wait_until
+from tests.tui.helpers import save, screen_name, wait_idle, wait_until
 
 
 def test_demonstrate_save_adapt_rerun(make_app, tmp_path, monkeypatch):
@@ -177,16 +177,6 @@ def test_place_relative_to_another_object(make_app, tmp_path, monkeypatch):
     assert step["offset_m"] == [0.0, 0.02, 0.0]
     slab_top = doubles.BACKEND.opened[-1].objects[0].bottom_z_m
     assert abs(slab_top - (doubles.TABLE_Z_M + 0.03)) < 0.005, "the box was put on top of the slab"
-
-
-async def save(pilot, description: str = "") -> None:
-    """ctrl+s in Demonstrate; the first save asks for a description (Enter with none: no description)."""
-    await pilot.press("ctrl+s")
-    await wait_until(pilot, lambda: screen_name(pilot.app) == "PromptScreen", what="the description question")
-    pilot.app.screen.query_one("Input").value = description
-    await pilot.press("enter")
-    await wait_until(pilot, lambda: screen_name(pilot.app) == "DemonstrateScreen")
-    await pilot.pause()
 
 
 def test_scene_is_chosen_before_recording(make_app, tmp_path, monkeypatch):

@@ -9,7 +9,7 @@ import asyncio
 import pytest
 import yaml
 
-from tests.tui.helpers import screen_name, wait_idle, wait_until
+from tests.tui.helpers import save, screen_name, wait_idle, wait_until
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
@@ -47,8 +47,7 @@ def test_demonstrate_and_run_in_the_simulator(tmp_path, monkeypatch):
             await wait_until(pilot, lambda: screen_name(app) == "DemonstrateScreen")
             await wait_idle(pilot, 60)
             assert demo.steps[-1].action == "place", [n.message for n in app._notifications]
-            await pilot.press("ctrl+s")
-            await pilot.pause()
+            await save(pilot, "Pick the box and put it to the right")
             app.pop_screen()
             await wait_until(pilot, lambda: screen_name(app) == "LibraryScreen")
             app.open_run(tmp_path / "programs" / "sim-demo.yaml")
