@@ -22,12 +22,13 @@ from tui.widgets.grasp_view import GraspView
 class GraspSelectionScreen(Screen[int | None]):
     TITLE = "Grasp Selection"
     DEFAULT_CSS = """
-    GraspSelectionScreen #side { width: 62; }
+    GraspSelectionScreen #side { width: 2fr; max-width: 62; min-width: 30; }
+    GraspSelectionScreen #grasps { width: 3fr; }
     GraspSelectionScreen #about { height: auto; padding: 0 1; border: round $secondary; }
     GraspSelectionScreen #legend { height: auto; padding: 0 1; color: $text-muted; }
     """
     BINDINGS = [
-        Binding("enter", "choose", "Select & execute", priority=True),
+        Binding("enter", "choose", "Select", priority=True, tooltip="Select & execute"),
         Binding("right,n", "move(1)", "Next"),
         Binding("left,p", "move(-1)", "Previous"),
         Binding("b", "best", "Best"),
@@ -49,7 +50,7 @@ class GraspSelectionScreen(Screen[int | None]):
                 yield CandidateTable(self.grasp_set, id="candidates")
                 yield Static("green: the ranker's best · white: highlighted · cyan: the gripper · yellow: others\n"
                              "↑↓ ←→ or a click on an arrow move, b best, Enter select and execute, Escape cancel", id="legend")
-        yield Footer()
+        yield Footer(compact=True)
 
     def on_mount(self) -> None:
         self.query_one(CandidateTable).focus()
