@@ -15,7 +15,7 @@ from pathlib import Path
 import yaml
 
 from pbd.atomic import atomic_write_text
-from pbd.errors import LibraryError, PbdError, ProgramValidationError
+from pbd.errors import LibraryError, ProgramValidationError
 from pbd.loader import parse_program
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")

@@ -17,7 +17,6 @@ from typing import Any, Literal, Union, get_args, get_origin
 
 import yaml
 from rich.text import Text
-from textual.app import ComposeResult
 from textual.containers import VerticalScroll
 from textual.message import Message
 from textual.widgets import Input, Label, Select, Static
