@@ -11,10 +11,8 @@ import time
 import numpy as np
 
 from bench.synthetic import synthetic_tabletop_cloud
-from pbd.features import object_features
 from pbd.grasp import FETCH_GRIPPER
-from pbd.metrics import environment_points, grasp_metrics
-from pbd.plugin_types import RankingContext
+from pbd.ranking import ranking_context
 from plugins.rank_pointwise import PointwiseRanker
 from plugins.sample_antipodal import AntipodalSampler
 from plugins.segment_euclidean import EuclideanSegmenter
@@ -41,14 +39,10 @@ def run(quick: bool) -> dict:
             seg_wall.append(time.perf_counter() - wall)
             seg_cpu.append(time.process_time() - cpu)
         n_segments.append(len(segmentation.segments))
-        up = segmentation.table_plane[:3] if segmentation.table_plane is not None else (0.0, 0.0, 1.0)
         for segment in segmentation.segments:
             wall, cpu = time.perf_counter(), time.process_time()
             grasps = sampler.sample(cloud, segmentation, segment, FETCH_GRIPPER)
-            env = environment_points(cloud, segment)
-            metrics = grasp_metrics(grasps, env, segment.points_m)
-            context = RankingContext(grasps, metrics, object_features(segment, up=up), segment, env, seed=0)
-            ranker.rank(context)
+            ranker.rank(ranking_context(cloud, segmentation, segment, grasps, seed=0))
             grasp_wall.append(time.perf_counter() - wall)
             grasp_cpu.append(time.process_time() - cpu)
             n_candidates.append(len(grasps))

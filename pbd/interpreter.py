@@ -3,7 +3,7 @@
 Lifecycle of :meth:`Interpreter.run`:
 
 1. ``RunStarted`` is emitted with the plugins in force.
-2. For each step: ``StepStarted``; the step runs (:class:`pbd.executor.StepExecutor`); ``StepFinished``
+2. For each step: ``StepStarted``; the step runs (:meth:`pbd.executor.StepExecutor.execute`); ``StepFinished``
    with a summary and details, or ``StepFailed`` with the error, after which the robot is made safe
    and the run ends.
 3. After every ``segment`` step, before anything moves, the preconditions of the steps that follow are
@@ -57,9 +57,8 @@ class Interpreter:
         self.executor = StepExecutor(
             robot, registry, plugins, chooser=chooser, chooser_source=chooser_source,
             notify=lambda step_id, msg: self.emit(Notice(step_id, msg)),
-            seed=seed or 0, program_name=program.name, stop=self.stop,
+            seed=seed or 0, program_name=program.name, stop=self.stop, place_steps=_following_places(program),
         )
-        self.executor.place_steps = _following_places(program)
 
     def emit(self, event) -> None:
         for observer in self.observers:
@@ -94,11 +93,7 @@ class Interpreter:
 
     def execute_step(self, step):
         """One step on the current state, with the precondition check after a segmentation."""
-        if isinstance(step, SelectGraspStep):
-            grasp_step = self.program.step(step.grasps)
-            result = self.executor.select_grasp(step, grasp_step if isinstance(grasp_step, GenerateGraspsStep) else None)
-        else:
-            result = self.executor.execute(step)
+        result = self.executor.execute(step)
         if isinstance(step, SegmentStep):
             self.check_preconditions(after=step.id)
         return result

@@ -7,12 +7,17 @@ A backend implements :class:`Robot`; the interpreter never imports one. Methods 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 
 from pbd.cloud import PointCloud
 from pbd.grasp import Grasp
+
+GraspStage = Literal["done", "ik", "pregrasp", "approach", "close", "lift", "hold"]
+"""Where a grasp ended: 'done', or the stage that failed. 'ik': no motion plan was found, nothing moved."""
+PlaceStage = Literal["done", "ik", "carry", "lower", "release", "retreat", "settle"]
+"""Where a place ended: 'done', or the stage that failed. 'ik': no route was found, nothing moved."""
 
 
 @dataclass(frozen=True)
@@ -20,7 +25,7 @@ class GraspOutcome:
     """What happened when a grasp was executed."""
 
     success: bool
-    stage: str
+    stage: GraspStage
     """Where it ended: 'done', or the stage that failed: 'ik', 'pregrasp', 'approach', 'close', 'lift', 'hold'."""
     message: str = ""
     lift_m: float = 0.0
@@ -29,19 +34,29 @@ class GraspOutcome:
     """Name of the object held, when the backend knows it."""
     data: dict = field(default_factory=dict)
 
+    @property
+    def no_plan(self) -> bool:
+        """Stage 'ik': the backend found no motion plan, so nothing moved."""
+        return self.stage == "ik"
+
 
 @dataclass(frozen=True)
 class PlaceOutcome:
     """What happened when the held object was placed."""
 
     success: bool
-    stage: str
+    stage: PlaceStage
     """'done', or the stage that failed: 'ik', 'carry', 'lower', 'release', 'retreat', 'settle'."""
     message: str = ""
     error_m: float = float("nan")
     """Horizontal distance between where the object came to rest and the target."""
     rest_position_m: np.ndarray | None = None
     data: dict = field(default_factory=dict)
+
+    @property
+    def no_plan(self) -> bool:
+        """Stage 'ik': the backend found no route to the release pose, so nothing moved."""
+        return self.stage == "ik"
 
 
 @dataclass(frozen=True)

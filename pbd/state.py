@@ -1,4 +1,8 @@
-"""What a run knows between steps: the last cloud and segmentation, grasp sets, what the hand holds."""
+"""What a run knows between steps: the last cloud and segmentation, grasp sets, what the hand holds.
+
+The :class:`RunState` is the only state of a run: the step handlers (:mod:`pbd.steps`) keep none of
+their own.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +13,8 @@ import numpy as np
 from pbd.cloud import PointCloud
 from pbd.grasp import Grasp, RankedGrasp
 from pbd.plugin_types import RankingContext
-from pbd.program import Landmark
+from pbd.program import GenerateGraspsStep, Landmark, SelectGraspStep
+from pbd.ranking import table_up
 from pbd.segment import Segment, Segmentation
 
 
@@ -27,6 +32,8 @@ class GraspSet:
     sampler: str
     ranker: str
     warnings: list[str] = field(default_factory=list)
+    step: GenerateGraspsStep | None = None
+    """The generate-grasps step that produced the set (perceiving again after a failed grasp runs it again)."""
 
 
 @dataclass
@@ -55,13 +62,14 @@ class RunState:
     unplaceable: dict[str, list[tuple[np.ndarray, np.ndarray]]] = field(default_factory=dict)
     """Per select-grasp step: grasps (offset from the object's centre, rotation) that lifted the object
     but could not carry it to the following place, so they are not chosen again in this run."""
+    regraspable: dict[str, SelectGraspStep] = field(default_factory=dict)
+    """Select-grasp id -> the step, for grasps the ranker chose: a place that finds no route for such a
+    grasp may put the object back and let the step choose again (:class:`pbd.steps.place.Placing`)."""
 
     @property
     def up(self) -> np.ndarray:
-        """The table's upward normal (base +z when no table was found)."""
-        if self.segmentation is not None and self.segmentation.table_plane is not None:
-            return np.asarray(self.segmentation.table_plane[:3], dtype=float)
-        return np.array([0.0, 0.0, 1.0])
+        """The table's upward normal (base +z when no table was found): :func:`pbd.ranking.table_up`."""
+        return table_up(self.segmentation)
 
     def table_height_m(self, xy: np.ndarray) -> float | None:
         """Height of the table plane below the point ``xy``, if a table was found."""

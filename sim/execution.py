@@ -27,7 +27,7 @@ import numpy as np
 import pybullet as pb
 
 from pbd.grasp import FETCH_GRIPPER, Grasp
-from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
+from pbd.robot import GraspOutcome, GraspStage, PlaceOutcome, PlaceStage, PlaceTarget
 from sim.fetch_model import TORSO_JOINT
 from sim.gripper import Gripper
 from sim.kinematics import Kinematics, Pose
@@ -170,7 +170,7 @@ def execute_grasp(m: Manipulator, grasp: Grasp) -> GraspOutcome:
 
     tilt = 0.0
 
-    def outcome(success: bool, stage: str, message: str = "", lift_m: float = 0.0, body: int | None = None):
+    def outcome(success: bool, stage: GraspStage, message: str = "", lift_m: float = 0.0, body: int | None = None):
         data = {"wall_s": time.perf_counter() - started, "sim_steps": arm.steps_run - steps0, "tilt_deg": tilt}
         return GraspOutcome(success, stage, message, lift_m, m.object_name(body), data)
 
@@ -215,7 +215,7 @@ def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
 
     unjammed = False
 
-    def outcome(success: bool, stage: str, message: str = "", error_m: float = float("nan"), rest=None):
+    def outcome(success: bool, stage: PlaceStage, message: str = "", error_m: float = float("nan"), rest=None):
         data = {"wall_s": time.perf_counter() - started, "sim_steps": arm.steps_run - steps0, "unjammed": unjammed}
         return PlaceOutcome(success, stage, message, error_m, rest, data)
 

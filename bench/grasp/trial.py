@@ -7,8 +7,9 @@ the arm and gripper of :mod:`sim.execution`) and the plugins, and for a trial:
 2. looks once (the head camera aimed at the object, with the structured-light depth noise of
    :class:`sim.camera.DepthNoise`) and segments (``oracle`` by default: the object is alone, so the
    simulator's mask crops it exactly; ``euclidean`` works too), samples one candidate set
-   (``antipodal``) and computes the metrics and object features once: every ranker ranks *this*
-   candidate set (:class:`Look`);
+   (``antipodal``) and computes the metrics and object features once, as a run does
+   (:func:`pbd.ranking.ranking_context`: the features measured along the table plane's normal): every
+   ranker ranks *this* candidate set (:class:`Look`);
 3. for each ranker, from the same start state (``SimWorld.saved_state`` restores it), executes the
    ranker's top grasp: the first candidate in its order that the arm can reach (plan found with IK
    before anything moves; the executor's fallback does the same), and records the outcome.
@@ -42,10 +43,10 @@ import numpy as np
 import pybullet as pb
 from scipy.spatial.transform import Rotation
 
-from pbd import features, metrics
 from pbd.grasp import FETCH_GRIPPER, Grasp
 from pbd.plugin_types import Ranking, RankingContext
 from pbd.plugins import PluginRegistry, default_registry, make_manager
+from pbd.ranking import ranking_context
 from pbd.robot import GraspOutcome
 from pbd.segment import Segment
 from sim import catalog
@@ -205,9 +206,7 @@ class TrialRig:
         if segment is None:
             return None
         grasps = list(self.sampler.sample(cloud, segmentation, segment, FETCH_GRIPPER))
-        env = metrics.environment_points(cloud, segment)
-        m = metrics.grasp_metrics(grasps, env, segment.points_m) if grasps else np.zeros((0, 5))
-        context = RankingContext(grasps, m, features.object_features(segment), segment, env, seed=seed)
+        context = ranking_context(cloud, segmentation, segment, grasps, seed=seed)
         return Look(segment, context, error=self._calibration_error(seed))
 
     def _calibration_error(self, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -258,13 +257,14 @@ class TrialRig:
                 skipped += 1
                 continue
             outcome, rotation = self.execute(look, index, seed)
-            look.feasible[index] = outcome.stage != "ik"
-            if outcome.stage == "ik":
+            look.feasible[index] = not outcome.no_plan
+            if outcome.no_plan:
                 skipped += 1
                 continue
             return Executed(outcome, index, rank, skipped, rotation)
         message = f"none of the {len(look.candidates)} candidates is reachable"
-        return Executed(GraspOutcome(False, "unreachable", message), -1, -1, skipped)
+        # 'unreachable' is the experiment's own row stage (no candidate executed), not a backend's GraspStage
+        return Executed(GraspOutcome(False, "unreachable", message), -1, -1, skipped)  # type: ignore[arg-type]
 
     # ----- the scripted demonstrator -----
     def demonstrate(self, look: Look, seed: int, max_tries: int, finalists: int,
@@ -285,7 +285,7 @@ class TrialRig:
             if tried >= max_tries:
                 break
             outcome, rotation = self.execute(look, index, stable_seed(seed, 0), errors[0])
-            if outcome.stage == "ik":
+            if outcome.no_plan:
                 continue
             tried += 1
             if outcome.success:

@@ -1,10 +1,10 @@
 """The scripted demonstration of ``pbd bench replay``, and what a run saw of the object it grasped.
 
 :func:`demonstrate` plays a user demonstrating a program in the TUI: on the program's base scene, at
-every select-grasp step it takes the best-ranked candidate the arm can reach (``select_grasp(...,
+every select-grasp step it takes the best-ranked candidate the arm can reach (``execute(step,
 choice=i)``, so the selection is recorded as a user's is); when that grasp or the rest of the program
 fails, it rebuilds the world and takes the next candidate. The grasp that worked is stored as the TUI
-stores it, :func:`pbd.executor.grasp_in_object_frame` on the segment the grasps were generated for.
+stores it, :func:`pbd.steps.frame.grasp_in_object_frame` on the segment the grasps were generated for.
 
 :class:`Watcher` observes a run and keeps, per generate-grasps step, a :class:`Seen`: which scene object
 the matched segment mostly covers, the object frame estimated from it and the object's true pose, so
@@ -234,12 +234,12 @@ class _Attempt:
 
     def _select(self, executor, step) -> bool:
         """Execute the first untried candidate the arm can reach; record it when it held."""
-        from pbd.executor import grasp_in_object_frame
+        from pbd.steps.frame import grasp_in_object_frame
 
         grasp_set = executor.state.grasp_sets[step.grasps]
         for choice in range(self.first_untried[step.id], len(grasp_set.ranked)):
             try:
-                executor.select_grasp(step, self.program.step(step.grasps), choice=choice)
+                executor.execute(step, choice=choice)
             except UnreachableError:
                 self.first_untried[step.id] = choice + 1
                 continue  # checked before moving: the next one, in this world

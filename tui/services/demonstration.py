@@ -1,6 +1,6 @@
 """A demonstration: the user's actions executed one by one on a live robot, each appended as a step.
 
-Every method runs an action with :class:`pbd.executor.StepExecutor` (so a demonstration does exactly
+Every method runs an action with :meth:`pbd.executor.StepExecutor.execute` (so a demonstration does exactly
 what a replay will do) and appends the step only when the action succeeded. Methods run on the robot
 thread; they raise :class:`pbd.errors.PbdError` for anything the user should be told.
 
@@ -17,11 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbd.errors import PbdError, StepFailed
-from pbd.executor import StepExecutor, grasp_in_object_frame
+from pbd.executor import StepExecutor
 from pbd.landmark import landmark_from_segment
 from pbd.program import GenerateGraspsStep, LookStep, PlaceStep, Program, SegmentStep, SelectGraspStep
 from pbd.segment import Segment
 from pbd.state import GraspSet
+from pbd.steps.frame import grasp_in_object_frame
 
 
 @dataclass
@@ -67,13 +68,13 @@ class Demonstration:
     # -- actions ----------------------------------------------------------------------------------
     def look(self, target="table") -> str:
         step = LookStep(id=self._id("look"), action="look", target=target)
-        summary, _ = self.executor.look(step)
+        summary, _ = self.executor.execute(step)
         self.steps.append(step)
         return summary
 
     def segment(self, segmenter: str | None = None) -> str:
         step = SegmentStep(id=self._id("segment"), action="segment", segmenter=segmenter)
-        summary, _ = self.executor.segment(step)
+        summary, _ = self.executor.execute(step)
         self.steps.append(step)
         return summary
 
@@ -83,7 +84,7 @@ class Demonstration:
         segment = self.segment_by_id(segment_id)
         mark = landmark_from_segment(segment, self.state.up)
         step = GenerateGraspsStep(id=self._id("grasps"), action="generate-grasps", object=mark)
-        self.executor.generate_grasps(step)
+        self.executor.execute(step)
         grasp_set = self.state.grasp_sets[step.id]
         if grasp_set.segment.id != segment_id:  # the landmark matched another object first
             raise StepFailed(step.id, step.action, f"object #{segment_id}'s landmark matches object "
@@ -96,7 +97,7 @@ class Demonstration:
             raise StepFailed("", "select-grasp", "no candidates: generate grasps first")
         grasp_step, grasp_set = self.pending.step, self.pending.grasp_set
         step = SelectGraspStep(id=self._id("pick"), action="select-grasp", grasps=grasp_step.id)
-        summary, _ = self.executor.select_grasp(step, grasp_step, choice=choice)
+        summary, _ = self.executor.execute(step, choice=choice)
         ranked = grasp_set.ranked[choice]
         step.demonstrated = grasp_in_object_frame(ranked.grasp, grasp_set.segment.points_m, self.state.up)
         self.steps += [grasp_step, step]
@@ -125,7 +126,7 @@ class Demonstration:
     def _place(self, step: PlaceStep) -> str:
         if self.state.held is None:
             raise StepFailed(step.id, step.action, "the hand holds nothing: select a grasp first")
-        summary, _ = self.executor.place(step)
+        summary, _ = self.executor.execute(step)
         self.steps.append(step)
         return summary
 

@@ -1,0 +1,104 @@
+"""The ``place`` step: where the held object goes, and putting it back to grasp it another way.
+
+When the robot finds no route to the release pose for the grasp it holds (stage 'ik': nothing moved)
+and the ranker chose that grasp, :meth:`Placing.place` goes round an explicit loop, at most
+MAX_REGRASPS times: put the object back where it was taken from, grasp it anew (its select-grasp step
+chooses again, skipping that grasp), and try the place again.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from pbd.errors import StepFailed, UnreachableError
+from pbd.program import PlaceStep
+from pbd.robot import PlaceOutcome, PlaceTarget
+from pbd.state import Held
+from pbd.steps.frame import release_pose
+from pbd.steps.perceive import Perception
+from pbd.steps.runtime import Runtime, StepResult
+
+MAX_REGRASPS = 2
+"""How many times a place with no route for the held grasp puts the object back and grasps it anew."""
+
+
+def place_target(step: PlaceStep, held: Held, perception: Perception) -> PlaceTarget:
+    """Where the object should rest for ``step``, and the hand pose that puts it there."""
+    state = perception.rt.state
+    if step.relative_to == "robot":
+        if step.position_m is None or len(step.position_m) != 3:
+            raise StepFailed(step.id, step.action, "relative_to 'robot' needs position_m [x, y, z]")
+        target = np.asarray(step.position_m, dtype=float)
+    elif step.relative_to == "table":
+        if step.position_m is None:
+            raise StepFailed(step.id, step.action, "relative_to 'table' needs position_m [x, y]")
+        xy = np.asarray(step.position_m[:2], dtype=float)
+        dz = float(step.position_m[2]) if len(step.position_m) == 3 else 0.0
+        table_z = state.table_height_m(xy)
+        z = table_z if table_z is not None else float(held.object_bottom_m[2])
+        target = np.array([xy[0], xy[1], z + dz])
+    else:
+        reference, _ = perception.match(step.id, step.relative_to)
+        xy = reference.center_m[:2] + np.asarray(step.offset_m[:2])
+        over = np.all(xy >= reference.min_m[:2]) and np.all(xy <= reference.max_m[:2])
+        table_z = state.table_height_m(xy)
+        z = float(reference.max_m[2]) if over or table_z is None else table_z
+        target = np.array([xy[0], xy[1], z + step.offset_m[2]])
+    return release_pose(target, held, step.yaw_rad)
+
+
+class Regrasping(Protocol):
+    """What a place asks of grasping (:class:`pbd.steps.grasp.Grasping`) to take the object another way."""
+
+    def can_regrasp(self, held: Held) -> bool:
+        """Whether the ranker chose the held grasp, so its select-grasp step may choose again."""
+        ...
+
+    def put_back(self, step: PlaceStep, held: Held, outcome: PlaceOutcome) -> None:
+        """Put the held object back where it was taken from; the hand is empty and the robot safe after."""
+        ...
+
+    def grasp_again(self, held: Held) -> None:
+        """Perceive again and let the select-grasp step that took ``held`` choose another grasp."""
+        ...
+
+
+class Placing:
+    """The ``place`` step."""
+
+    def __init__(self, rt: Runtime, perception: Perception, regrasping: Regrasping):
+        self.rt = rt
+        self.perception = perception
+        self.regrasping = regrasping
+
+    def place(self, step: PlaceStep) -> StepResult:
+        """Put the held object down; with no route for a grasp the ranker chose, put it back and grasp
+        it anew first (module docstring)."""
+        rt = self.rt
+        regrasps = 0
+        while True:
+            held = rt.state.held
+            if held is None:
+                raise StepFailed(step.id, step.action,
+                                 "the hand holds nothing: a successful 'select-grasp' must come first")
+            target = place_target(step, held, self.perception)
+            if not rt.robot.is_reachable(target.hand_position_m, target.hand_rotation):
+                raise UnreachableError("place pose", list(target.hand_position_m), "the arm cannot reach it")
+            outcome = rt.robot.place(target)
+            no_route = not outcome.success and outcome.no_plan
+            if not (no_route and self.regrasping.can_regrasp(held) and regrasps < MAX_REGRASPS):
+                break
+            rt.check_stop()
+            self.regrasping.put_back(step, held, outcome)
+            self.regrasping.grasp_again(held)
+            regrasps += 1
+        rt.state.held = None
+        if not outcome.success:
+            raise StepFailed(step.id, step.action, f"place failed at {outcome.stage}: {outcome.message}")
+        pos = ", ".join(f"{v:.2f}" for v in target.object_position_m)
+        again = f" after {regrasps} new grasp{'s' if regrasps > 1 else ''}" if regrasps else ""
+        return (f"placed at ({pos}) m, {outcome.error_m * 100:.1f} cm from the target{again}",
+                {"target_m": [float(v) for v in target.object_position_m], "error_m": outcome.error_m,
+                 "regrasps": regrasps})
