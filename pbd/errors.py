@@ -140,7 +140,7 @@ class PluginFailed(PbdError):
     detail: str
 
     def message(self) -> str:
-        return f"{self.kind} plugin {self.name!r} failed: {self.detail}"
+        return f"{self.kind + ' ' if self.kind else ''}plugin {self.name!r} failed: {self.detail}"
 
 
 @dataclass

@@ -23,6 +23,7 @@ from pbd.executor import GraspChooser, StepExecutor
 from pbd.plugins import PluginRegistry
 from pbd.program import GenerateGraspsStep, MoveArmStep, PlaceStep, Program, SegmentStep, SelectGraspStep
 from pbd.robot import Robot
+from pbd.signals import interrupts_deferred
 
 
 class Interpreter:
@@ -76,12 +77,14 @@ class Interpreter:
                     raise RunStopped()
                 self.emit(StepStarted(index, step.id, step.action))
                 summary, details = self.execute_step(step)
-            except (PbdError, KeyboardInterrupt) as exc:
-                error = RunStopped() if isinstance(exc, KeyboardInterrupt) else exc
-                self.emit(StepFailedEvent(index, step.id, step.action, time.perf_counter() - t_step, error))
-                self._make_safe()
-                finished = RunFinished(False, time.perf_counter() - t_run, str(error))
-                self.emit(finished)
+            except BaseException as exc:  # whatever ends a step ends the run cleanly: robot safe, record complete
+                error = _as_step_error(exc, step)
+                with interrupts_deferred() as arrived:  # a second Ctrl-C cannot interrupt the safety routine
+                    self.emit(StepFailedEvent(index, step.id, step.action, time.perf_counter() - t_step, error))
+                    self._make_safe()
+                    finished = RunFinished(False, time.perf_counter() - t_run, str(error))
+                    self.emit(finished)
+                    arrived.clear()  # the run has ended: a stop asked for meanwhile is done
                 if isinstance(exc, KeyboardInterrupt):
                     raise
                 return finished
@@ -116,7 +119,21 @@ class Interpreter:
         try:
             self.robot.make_safe()
         except Exception as exc:  # the original failure is what the user must see
-            self.emit(Notice("", f"could not make the robot safe: {exc}"))
+            self.emit(Notice("", f"could not make the robot safe: {type(exc).__name__}: {exc}"))
+        else:
+            self.emit(Notice("", "robot made safe"))
+
+
+def _as_step_error(exc: BaseException, step) -> PbdError:
+    """The error a failed step reports: a stop for Ctrl-C or SIGTERM, the project's own error as it is,
+    anything else (a bug in a backend or the core) as a StepFailed naming the step, the cause kept."""
+    if isinstance(exc, KeyboardInterrupt):
+        return RunStopped()
+    if isinstance(exc, PbdError):
+        return exc
+    error = StepFailed(step.id, step.action, f"internal error: {type(exc).__name__}: {exc}")
+    error.__cause__ = exc
+    return error
 
 
 def _landmarks(step):

@@ -99,13 +99,15 @@ class PluginRegistry:
             found[name] = PluginInfo(kind, name, str(getattr(obj, "version", "?")), source, obj)
         self._by_kind[kind].update(found)
 
-    def call_each(self, hook_name: str, **kwargs) -> Iterator[tuple[object, Any]]:
+    def call_each(self, hook_name: str, *, record_failures: bool | None = None, **kwargs) -> Iterator[tuple[object, Any]]:
         """Call ``hook_name`` on each plugin in pluggy's order, one at a time, yielding (plugin, result).
 
-        A plugin that raises is recorded in :attr:`failures` when the registry is tolerant (the others
-        still run), and raises PluginFailed naming the plugin and the hook otherwise. Each plugin gets
-        only the arguments it asks for, as pluggy does.
+        A plugin that raises is recorded in :attr:`failures` when ``record_failures`` (default: the
+        registry is tolerant; the others still run), and raises PluginFailed naming the plugin and the
+        hook otherwise. Each plugin gets only the arguments it asks for, as pluggy does.
         """
+        if record_failures is None:
+            record_failures = self.tolerant
         hook = getattr(self.manager.hook, hook_name)
         for impl in reversed(hook.get_hookimpls()):
             source = _describe_source(self.manager, impl.plugin)
@@ -114,8 +116,8 @@ class PluginRegistry:
             except KeyboardInterrupt:
                 raise
             except BaseException as exc:
-                failure = PluginFailed("plugin", source, f"{hook_name}() raised {type(exc).__name__}: {exc}")
-                if not self.tolerant:
+                failure = PluginFailed("", source, f"{hook_name}() raised {type(exc).__name__}: {exc}")
+                if not record_failures:
                     raise failure from exc
                 self.failures.append(PluginLoadFailure(source, hook_name, f"raised {type(exc).__name__}: {exc}"))
                 continue

@@ -21,6 +21,7 @@ from typing import Any, Callable
 import numpy as np
 
 from pbd import features, metrics
+from pbd.contracts import checked_grasps, checked_ranking
 from pbd.errors import PbdError, StepFailed, UnreachableError
 from pbd.grasp import FETCH_GRIPPER, Grasp, RankedGrasp
 from pbd.plugin_types import SelectionRecord
@@ -78,12 +79,14 @@ class Grasping:
         sampler = rt.registry.get("sampler", sampler_name)
         ranker = rt.registry.get("ranker", ranker_name)
         cloud, segmentation = rt.state.cloud, rt.state.segmentation
-        grasps = rt.call("sampler", sampler_name, sampler.sample, cloud, segmentation, segment, FETCH_GRIPPER)
+        grasps = rt.call("sampler", sampler_name, "sample", sampler.sample, cloud, segmentation, segment, FETCH_GRIPPER,
+                         check=checked_grasps)
         context = ranking_context(cloud, segmentation, segment, grasps, rt.seed)
         warnings: list[str] = []
         ranked: list[RankedGrasp] = []
         if grasps:
-            ranking = rt.call("ranker", ranker_name, ranker.rank, context)
+            ranking = rt.call("ranker", ranker_name, "rank", ranker.rank, context,
+                              check=lambda value: checked_ranking(value, len(grasps)))
             warnings = [f"{ranker_name}: {w}" for w in ranking.warnings]
             ranked = [RankedGrasp(grasps[i], context.metrics[i], float(ranking.scores[i]), rank)
                       for rank, i in enumerate(ranking.order)]
@@ -221,7 +224,9 @@ class Grasping:
             program=self.program_name,
             step_id=step.id,
         )
-        self.rt.registry.hook.pbd_grasp_selected(record=record)
+        # a learner that cannot store the choice fails the step, naming itself (PluginFailed)
+        for _ in self.rt.registry.call_each("pbd_grasp_selected", record_failures=False, record=record):
+            pass
 
     def _select_demonstrated(self, step: SelectGraspStep, grasp_set: GraspSet) -> StepResult:
         """PbD+A's replay: the recorded grasp carried into the frame estimated, exactly as when it was

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pbd import features, landmark
+from pbd.contracts import checked_segmentation
 from pbd.errors import StepFailed
 from pbd.program import Landmark, LookStep, SegmentStep
 from pbd.segment import Segment, Segmentation
@@ -43,7 +44,8 @@ class Perception:
 
     def _segment(self, name: str, cloud) -> Segmentation:
         segmenter = self.rt.registry.get("segmenter", name)
-        return self.rt.call("segmenter", name, segmenter.segment, cloud)
+        return self.rt.call("segmenter", name, "segment", segmenter.segment, cloud,
+                            check=lambda value: checked_segmentation(value, cloud))
 
     def describe_segment(self, segment: Segment) -> str:
         dims = features.object_dimensions(segment.points_m, self.rt.state.up)

@@ -6,7 +6,8 @@ import threading
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from pbd.errors import PbdError, PluginFailed, RunStopped
+from pbd.contracts import call_plugin
+from pbd.errors import RunStopped
 from pbd.plugins import PluginRegistry
 from pbd.robot import Robot
 from pbd.state import RunState
@@ -30,14 +31,11 @@ class Runtime:
     seed: int
     stop: threading.Event
 
-    def call(self, kind: str, name: str, fn: Callable, *args):
-        """``fn(*args)`` of plugin ``name``; its exceptions become :class:`PluginFailed` naming it."""
-        try:
-            return fn(*args)
-        except PbdError:
-            raise
-        except Exception as exc:  # a plugin's fault, reported with its name
-            raise PluginFailed(kind, name, f"{type(exc).__name__}: {exc}") from exc
+    def call(self, kind: str, name: str, method: str, fn: Callable, *args, check: Callable | None = None):
+        """``fn(*args)``, plugin ``name``'s ``method``, with what it returns passed through ``check``
+        (:mod:`pbd.contracts`): anything it raises and any broken contract become
+        :class:`pbd.errors.PluginFailed` naming the plugin and the method."""
+        return call_plugin(kind, name, method, fn, *args, check=check)
 
     def check_stop(self) -> None:
         if self.stop.is_set():

@@ -134,7 +134,7 @@ def test_plugin_that_raises_fails_its_step_with_its_name():
     finished, events, _ = run(program, robot)
     failed = next(e for e in events if isinstance(e, StepFailed))
     assert failed.step_id == "seg"
-    assert "segmenter plugin 'broken' failed: RuntimeError: depth image is empty" in str(failed.error)
+    assert "segmenter plugin 'broken' failed: segment() raised RuntimeError: depth image is empty" in str(failed.error)
     assert robot.calls == ["look", "make_safe"], "nothing may move after a plugin failure"
 
 
