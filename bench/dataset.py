@@ -13,15 +13,14 @@ from pathlib import Path
 
 from rich.console import Console
 
+from pbd.data.pcd import write_pcd
 from pbd.progress import phase_bars
+from sim.plugin import SimBackend
 
 
 def render_scenes(scenes: list[str], seeds: list[int], out_dir: Path, split: str = "learn",
                   noise: bool = False, progress=None) -> list[Path]:
     """Render every scene on every seed and write one labelled PCD each; returns the files written."""
-    from pbd.data.pcd import write_pcd
-    from sim.plugin import SimBackend
-
     folder = out_dir / split
     folder.mkdir(parents=True, exist_ok=True)
     written = []

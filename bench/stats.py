@@ -29,7 +29,6 @@ from itertools import combinations
 from typing import Sequence
 
 import numpy as np
-from scipy import stats as _scipy_stats
 
 
 @dataclass(frozen=True)
@@ -72,6 +71,14 @@ class Comparison:
         return self.p < 0.05
 
 
+def _scipy_stats():
+    """scipy.stats, imported on first use."""
+    # lazy: scipy.stats takes about 0.5 s to import; only the final analysis of an experiment needs it
+    from scipy import stats
+
+    return stats
+
+
 def _table(values) -> np.ndarray:
     table = np.asarray(values, dtype=np.float64)
     if table.ndim != 2:
@@ -109,7 +116,7 @@ def rm_anova(values) -> AnovaResult:
         f, p = (float("inf"), 0.0) if ss_treatment > 1e-12 * scale else (float("nan"), 1.0)
     else:
         f = ms_t / ms_e
-        p = float(_scipy_stats.f.sf(f, df_t, df_e))
+        p = float(_scipy_stats().f.sf(f, df_t, df_e))
     return AnovaResult(float(f), p, df_t, df_e, ss_treatment, ss_subjects, ss_error, float(ms_e), n, k)
 
 
@@ -123,7 +130,7 @@ def tukey_hsd(values, names: Sequence[str], alpha: float = 0.05, anova: AnovaRes
     anova = anova or rm_anova(table)
     means = table.mean(axis=0)
     scale = np.sqrt(anova.ms_error / n)
-    q_crit = float(_scipy_stats.studentized_range.ppf(1.0 - alpha, k, anova.df_error))
+    q_crit = float(_scipy_stats().studentized_range.ppf(1.0 - alpha, k, anova.df_error))
     out = []
     for i, j in combinations(range(k), 2):
         diff = float(means[i] - means[j])
@@ -132,7 +139,7 @@ def tukey_hsd(values, names: Sequence[str], alpha: float = 0.05, anova: AnovaRes
             p = 0.0 if q == float("inf") else 1.0
         else:
             q = abs(diff) / scale
-            p = float(_scipy_stats.studentized_range.sf(q, k, anova.df_error))
+            p = float(_scipy_stats().studentized_range.sf(q, k, anova.df_error))
         half = q_crit * scale
         out.append(Comparison(names[i], names[j], diff, q, min(max(p, 0.0), 1.0), diff - half, diff + half))
     return out

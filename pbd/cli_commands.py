@@ -11,8 +11,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from pbd import cli_run
 from pbd.cli_groups import CommandGroup, core_groups
 from pbd.errors import PbdError, ProgramValidationError
+from pbd.loader import load_program
 from pbd.plugin_types import PLUGIN_KINDS
 from pbd.plugins import PluginRegistry, default_registry
 
@@ -20,8 +22,6 @@ console = Console(highlight=False, soft_wrap=True)
 
 
 def add_core_commands(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
-    from pbd import cli_run
-
     cli_run.add_parser(commands)
 
     p = commands.add_parser("validate", help="check programs without touching a robot")
@@ -59,8 +59,6 @@ def known_plugins() -> dict[str, list[str]]:
 
 
 def validate(args) -> int:
-    from pbd.loader import load_program
-
     known = known_plugins()
     failures = 0
     for path in args.files:

@@ -13,10 +13,23 @@ from pathlib import Path
 from rich.console import Console
 from rich.markup import escape
 
-from pbd.errors import OutputError
-from pbd.events import Notice, RunFinished, RunStarted, StepFailed, StepFinished, StepStarted
+from pbd import snapshot
+from pbd.errors import OutputError, ProgramValidationError
+from pbd.events import (
+    Notice,
+    RunFinished,
+    RunStarted,
+    StepFailed,
+    StepFinished,
+    StepStarted,
+)
+from pbd.interpreter import Interpreter
+from pbd.loader import load_program
 from pbd.plugin_types import GroundTruthRobot
+from pbd.plugins import default_registry
+from pbd.run_record import RunRecord
 from pbd.signals import interrupts_deferred, sigterm_stops
+from pbd.validation import check_program
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -71,11 +84,6 @@ class ConsolePrinter:
 
 def run_once(program_path: Path, args, seed: int | None, out_dir: Path | None, printer=None, gui: bool = False):
     """Load, run and record one program run; returns (RunRecord, interpreter)."""
-    from pbd.interpreter import Interpreter
-    from pbd.loader import load_program
-    from pbd.plugins import default_registry
-    from pbd.run_record import RunRecord
-
     registry = default_registry()
     program = load_program(program_path, known_plugins=registry.program_names())
     if getattr(args, "strategy", None):
@@ -104,9 +112,6 @@ def run_once(program_path: Path, args, seed: int | None, out_dir: Path | None, p
 
 def with_strategy(program, strategy: str, file: str):
     """The program with every select-grasp step set to ``strategy`` (checked like a loaded program)."""
-    from pbd.errors import ProgramValidationError
-    from pbd.validation import check_program
-
     program = program.model_copy(deep=True)
     for step in program.steps:
         if step.action == "select-grasp":
@@ -120,8 +125,6 @@ def with_strategy(program, strategy: str, file: str):
 
 
 def write_outputs(record, interpreter, out_dir: Path) -> None:
-    from pbd import snapshot
-
     out_dir.mkdir(parents=True, exist_ok=True)
     record.write(out_dir / "record.json")
     state = interpreter.executor.state
@@ -168,8 +171,6 @@ def prepare_out_dir(path: Path) -> None:
 
 
 def run_command(args) -> int:
-    from pbd.loader import load_program
-
     name = load_program(args.program).name
     out_dir = run_dir(args.out, name, args.seed)
     prepare_out_dir(out_dir)

@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pbd.geometry import quaternion_from_matrix
+
 
 @dataclass(frozen=True)
 class GripperGeometry:
@@ -75,8 +77,6 @@ class Grasp:
         return self.position_m - offset_m * self.approach
 
     def quaternion_xyzw(self) -> np.ndarray:
-        from pbd.geometry import quaternion_from_matrix
-
         return quaternion_from_matrix(self.rotation)
 
 

@@ -8,7 +8,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pbd.events import Notice, RunFinished, RunStarted, StepFailed, StepFinished, StepStarted
+import numpy as np
+
+from pbd.atomic import atomic_write_text
+from pbd.events import (
+    Notice,
+    RunFinished,
+    RunStarted,
+    StepFailed,
+    StepFinished,
+    StepStarted,
+)
 
 
 @dataclass
@@ -67,14 +77,10 @@ class RunRecord:
         return json.dumps(data, indent=2, default=_jsonable)
 
     def write(self, path: Path) -> None:
-        from pbd.atomic import atomic_write_text
-
         atomic_write_text(path, self.to_json() + "\n")
 
 
 def _jsonable(value):
-    import numpy as np
-
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, (np.floating, np.integer)):

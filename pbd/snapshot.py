@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
+from pbd.atomic import atomic_write_bytes
 from pbd.cloud import PointCloud
 from pbd.grasp import FETCH_GRIPPER, Grasp
 from pbd.segment import Segmentation
@@ -67,8 +68,6 @@ def _draw_grasp(draw: ImageDraw.ImageDraw, cloud: PointCloud, grasp: Grasp, colo
 
 def save_png(image: Image.Image, path: Path) -> None:
     """Write the image atomically."""
-    from pbd.atomic import atomic_write_bytes
-
     buffer = io.BytesIO()
     image.save(buffer, format="PNG")
     atomic_write_bytes(path, buffer.getvalue())

@@ -13,6 +13,10 @@ from typing import TYPE_CHECKING, Iterator
 import pbd
 from pbd import hookimpl
 from pbd.errors import SceneError
+from sim.camera import DepthNoise
+from sim.robot import SimRobot
+from sim.scene import build_scene, load_scene, perturb, scene_names
+from sim.world import SimWorld
 
 if TYPE_CHECKING:
     from sim.camera import DepthNoise
@@ -37,11 +41,6 @@ class SimBackend:
         or a scale of the scene's jitter; None: the scene's own). ``noise`` switches on the camera's
         structured-light depth noise: True for :class:`~sim.camera.DepthNoise` seeded by ``seed``, or a
         ``DepthNoise`` of your own; False (the default) renders exact depth."""
-        from sim.camera import DepthNoise
-        from sim.robot import SimRobot
-        from sim.scene import build_scene, load_scene, perturb, scene_names
-        from sim.world import SimWorld
-
         if scene is None:
             raise SceneError("(none)", "the simulator needs a scene: give the program a 'scene' or pass --scene",
                              choices=scene_names())
@@ -57,8 +56,6 @@ class SimBackend:
 
     def scene_names(self) -> list[str]:
         """The bundled scenes (what ``pbd scenes`` lists)."""
-        from sim.scene import scene_names
-
         return list(scene_names())
 
 
@@ -74,8 +71,6 @@ def pbd_add_commands(commands: argparse._SubParsersAction, bench: argparse._SubP
 
 
 def scenes_command(args: argparse.Namespace) -> int:
-    from sim.scene import load_scene, scene_names
-
     for name in scene_names():
         scene = load_scene(name)
         kinds = ", ".join(f"{o.name} ({o.kind})" for o in scene.objects)

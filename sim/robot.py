@@ -16,6 +16,7 @@ from pbd.grasp import Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
 from sim.camera import DepthNoise, HeadCamera
 from sim.execution import Manipulator, execute_grasp, place
+from sim.fetch_model import ARM_JOINTS
 from sim.ground_truth import scene_summary
 from sim.kinematics import READY_Q, STOW_Q, Pose
 from sim.world import SimWorld
@@ -128,8 +129,6 @@ class SimRobot:
         if route is not None:
             m.arm.travel(route)
         else:
-            from sim.fetch_model import ARM_JOINTS
-
             self.world.set_joint_positions(dict(zip(ARM_JOINTS, STOW_Q)))
 
     # ----- records -----

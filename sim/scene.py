@@ -23,6 +23,7 @@ from pbd.schema_errors import Document, first_error, translate
 from pbd.source_map import SourceMap, is_empty, read_yaml
 from sim import catalog
 from sim.ground_truth import ObjectPose, ground_truth_pose, scene_summary
+from sim.objects import OBJECTS
 from sim.world import SimWorld
 
 __all__ = [
@@ -83,7 +84,6 @@ def object_kind(name: str) -> catalog.ObjectKind:
     """A :mod:`sim.catalog` kind, else a benchmark object's (:mod:`sim.objects`); SceneError listing both."""
     if name in catalog.CATALOG:
         return catalog.CATALOG[name]
-    from sim.objects import OBJECTS
 
     if name in OBJECTS:
         return OBJECTS[name].kind
@@ -92,8 +92,6 @@ def object_kind(name: str) -> catalog.ObjectKind:
 
 def object_kind_names() -> list[str]:
     """Every name :func:`object_kind` knows: the catalog's kinds, then the benchmark objects."""
-    from sim.objects import OBJECTS
-
     return catalog.kind_names() + sorted(n for n in OBJECTS if n not in catalog.CATALOG)
 
 

@@ -4,7 +4,7 @@ Every import counts: at module level, inside functions, under ``TYPE_CHECKING``,
 as strings to ``importlib.import_module``. Inside each package the import graph has no cycles, and
 functions import first-party code only at module level (a function-level import hides a cycle or a
 layer break). A function-level import of a third-party package is allowed only for a heavy or optional
-one, and says why on the same line (``# lazy: ...``).
+one, and says why in a ``# lazy: ...`` comment on the line above (or at the end of the line).
 """
 
 from __future__ import annotations
@@ -52,29 +52,34 @@ def _resolve(module: str, node: ast.ImportFrom) -> str:
 
 
 def imports(module: str) -> list[tuple[str, int, bool, str]]:
-    """(imported module, line, inside a function, source line) for every import in ``module``."""
+    """(imported module, line, inside a function, source line) for every import in ``module``; the
+    source line includes the comment line just above the import, where a ``# lazy:`` reason goes."""
     path = MODULES[module]
     source = path.read_text()
     lines = source.splitlines()
     tree = ast.parse(source)
     found = []
 
+    def text(lineno: int) -> str:
+        above = lines[lineno - 2].strip() if lineno >= 2 else ""
+        return (above + " " if above.startswith("#") else "") + lines[lineno - 1]
+
     def visit(node: ast.AST, in_function: bool) -> None:
         for child in ast.iter_child_nodes(node):
             inner = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
             if isinstance(child, ast.Import):
                 for alias in child.names:
-                    found.append((alias.name, child.lineno, in_function, lines[child.lineno - 1]))
+                    found.append((alias.name, child.lineno, in_function, text(child.lineno)))
             elif isinstance(child, ast.ImportFrom):
                 target = _resolve(module, child)
                 for alias in child.names:
                     full = f"{target}.{alias.name}"
                     name = full if full in MODULES else target
-                    found.append((name, child.lineno, in_function, lines[child.lineno - 1]))
+                    found.append((name, child.lineno, in_function, text(child.lineno)))
             elif isinstance(child, ast.Call) and _is_import_module(child.func) and child.args:
                 arg = child.args[0]
                 if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
-                    found.append((arg.value, child.lineno, in_function, lines[child.lineno - 1]))
+                    found.append((arg.value, child.lineno, in_function, text(child.lineno)))
             visit(child, inner)
 
     visit(tree, False)
@@ -134,6 +139,20 @@ def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
         if node not in state and (found := dfs(node)):
             return found
     return None
+
+
+def test_functions_import_first_party_code_at_module_level_only():
+    inside = [f"{MODULES[m].relative_to(ROOT)}:{line}: {text.strip()}"
+              for m in MODULES for name, line, in_function, text in imports(m)
+              if in_function and _top(name) in PACKAGES and "# lazy:" not in text]
+    assert not inside, "function-level imports of first-party modules with no '# lazy:' reason:\n" + "\n".join(inside)
+
+
+def test_function_level_third_party_imports_say_why():
+    unexplained = [f"{MODULES[m].relative_to(ROOT)}:{line}: {text.strip()}"
+                   for m in MODULES for name, line, in_function, text in imports(m)
+                   if in_function and _top(name) not in PACKAGES and "# lazy:" not in text]
+    assert not unexplained, "function-level imports without a '# lazy: reason' comment on the line above:\n" + "\n".join(unexplained)
 
 
 def test_the_check_sees_a_break():

@@ -33,6 +33,7 @@ def pbd_add_commands(commands: "argparse._SubParsersAction", bench: "argparse._S
 
 
 def _run_tui(args: argparse.Namespace) -> int:
+    # lazy: textual takes about 0.3 s to import; it loads only when the TUI starts
     from tui.app import PbdApp  # Textual is imported here, not at plugin load
 
     app = PbdApp(programs_dir=args.programs, runs_dir=args.runs, seed=args.seed, open_program=args.program,

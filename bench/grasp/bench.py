@@ -23,21 +23,30 @@ import csv
 import hashlib
 import json
 import os
+import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterable
 
 import numpy as np
 
+from bench.grasp import report as grasp_report
+from bench.grasp.sets import Member, load_object_set
+from bench.grasp.trial import (
+    RigSettings,
+    TrialRig,
+    make_registry,
+    stable_seed,
+    training_poses,
+    trial_poses,
+)
+from bench.report import check_settings
+from bench.workers import run_tasks
 from pbd.errors import BenchError
 from pbd.geometry import rotation_angle_rad
 from pbd.plugin_types import SelectionLearner, SelectionRecord
 from pbd.preferences import PreferenceStore
 from pbd.progress import PhaseProgress, no_progress
-from bench.report import check_settings
-from bench.workers import run_tasks
-from bench.grasp.trial import RigSettings, TrialRig, make_registry, stable_seed, trial_poses, training_poses
-from bench.grasp.sets import Member, load_object_set
 
 DEFAULT_RANKERS = ("random", "agile", "pointwise", "pairwise")
 TRIAL_FIELDS = (
@@ -126,8 +135,6 @@ def _worker_close() -> None:
 
 def _trial(task: dict) -> dict:
     """Run one (object, pose) trial for every ranker; rows in ranker order."""
-    import time
-
     rig: TrialRig = _WORKER["rig"]
     pose, name, seed = task["pose"], task["object"], task["seed"]
     rig.place(name, pose)
@@ -259,10 +266,6 @@ def available_rankers(config: BenchConfig, registry) -> tuple[list[str], dict[st
 def run(config: BenchConfig, progress: PhaseProgress = no_progress,
         log: Callable[[str], None] = lambda message: None) -> RunSummary:
     """Train pairwise (when asked for), run every trial not yet in ``trials.csv``, write the report."""
-    import time
-
-    from bench.grasp import report as grasp_report
-
     _, members = load_object_set(config.objects)
     registry = make_registry(config.rig)
     rankers, skipped = available_rankers(config, registry)

@@ -12,8 +12,11 @@ from pathlib import Path
 
 from rich.console import Console
 
-from pbd.progress import phase_bars
+from bench.grasp import bench as grasp_bench
+from bench.grasp.bench import BenchConfig, BenchError, quick
+from bench.grasp.trial import RigSettings
 from bench.options import add_image_option
+from pbd.progress import phase_bars
 
 
 def add_parser(bench):
@@ -38,9 +41,6 @@ def add_parser(bench):
 
 
 def config_from_args(args: argparse.Namespace):
-    from bench.grasp.bench import BenchConfig, BenchError, quick
-    from bench.grasp.trial import RigSettings
-
     if args.poses < 1 or args.jobs < 1 or args.selections < 0:
         raise BenchError("--poses and --jobs must be at least 1, --selections at least 0")
     rankers = tuple(r.strip() for r in args.rankers.split(",") if r.strip())
@@ -51,8 +51,6 @@ def config_from_args(args: argparse.Namespace):
 
 
 def main(args: argparse.Namespace) -> int:
-    from bench.grasp import bench as grasp_bench
-
     console = Console(highlight=False)
     config = config_from_args(args)
     with phase_bars(console, label_width=18) as (progress, log):

@@ -57,13 +57,17 @@ import numpy as np
 
 import plugins.sample_antipodal as sample_antipodal
 import plugins.segment_oracle as segment_oracle
+from bench.grasp.sets import load_object_set, set_names, valid_names
+from bench.grasp.trial import Look, RigSettings, TrialRig, stable_seed
+from bench.report import check_settings
+from bench.workers import run_tasks
+from pbd import metrics as grasp_metrics
 from pbd.errors import LabelError
 from pbd.geometry import rotation_x
 from pbd.grasp import Grasp
 from pbd.preferences import workspace_dir
 from pbd.progress import PhaseProgress, no_progress
-from bench.report import check_settings
-from bench.workers import run_tasks
+from sim.objects import OBJECTS
 
 LABELS_FORMAT = "pbd.grasp-labels"
 LABELS_VERSION = 1
@@ -127,17 +131,12 @@ def label_poses(n: int) -> list[LabelPose]:
 
 
 def default_objects() -> tuple[str, ...]:
-    from bench.grasp.sets import load_object_set
-
     _, members = load_object_set("paper")
     return tuple(m.name for m in members if m.role == "trained")
 
 
 def resolve_objects(names: Iterable[str]) -> tuple[str, ...]:
     """Object names as given; a single bundled set name or set file stands for its trained members."""
-    from sim.objects import OBJECTS
-    from bench.grasp.sets import load_object_set, valid_names
-
     names = tuple(names)
     if not names:
         return default_objects()
@@ -154,8 +153,6 @@ def resolve_objects(names: Iterable[str]) -> tuple[str, ...]:
 
 
 def _set_names() -> list[str]:
-    from bench.grasp.sets import set_names
-
     return list(set_names())
 
 
@@ -257,8 +254,6 @@ _WORKER: dict = {}
 
 
 def _worker_init(image_px: tuple[int, int]) -> None:
-    from bench.grasp.trial import RigSettings, TrialRig
-
     _WORKER["rig"] = TrialRig(RigSettings(image_px=tuple(image_px), plugin_modules=BUILTIN_PLUGINS,
                                           load_entry_points=False))
 
@@ -285,9 +280,6 @@ def perturb(grasp: Grasp, rng: np.random.Generator) -> Grasp:
 def with_perturbed(look, count: int, rng: np.random.Generator):
     """The look with ``count`` perturbed grasps appended to its candidates (and their metrics), and the
     sampler candidate each was made from."""
-    from pbd import metrics as grasp_metrics
-    from bench.grasp.trial import Look
-
     n = len(look.candidates)
     if n == 0 or count == 0:
         return look, []
@@ -392,9 +384,6 @@ def tally(path: Path) -> dict[str, dict[str, int]]:
 def run(config: LabelConfig, progress: PhaseProgress = no_progress,
         log: Callable[[str], None] = lambda message: None) -> LabelSummary:
     """Label every (object, pose) not yet in the file; see the module docstring."""
-    from bench.grasp.trial import stable_seed
-    from sim.objects import OBJECTS
-
     if config.poses < 1 or config.jobs < 1 or config.per_look < 1 or config.perturbed < 0:
         raise LabelError("--poses, --per-look and --jobs must be at least 1, --perturbed at least 0")
     objects = resolve_objects(config.objects)

@@ -10,8 +10,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rich.console import Console
+from rich.table import Table
+
+from bench.grasp import labels as grasp_labels
+from bench.grasp.labels import LabelConfig
 from bench.options import add_image_option
 from pbd.cli_groups import CommandGroup
+from pbd.progress import phase_bars
 
 
 def add_parser(ranker: CommandGroup) -> None:
@@ -40,20 +46,12 @@ def add_parser(ranker: CommandGroup) -> None:
 
 
 def config_from_args(args: argparse.Namespace):
-    from bench.grasp.labels import LabelConfig
-
     return LabelConfig(objects=tuple(args.objects), poses=args.poses, per_look=args.per_look,
                        perturbed=args.perturbed, out=args.out,
                        workspace=args.workspace, jobs=args.jobs, seed=args.seed, image_px=args.image)
 
 
 def main(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.table import Table
-
-    from pbd.progress import phase_bars
-    from bench.grasp import labels as grasp_labels
-
     console = Console(highlight=False)
     config = config_from_args(args)
     with phase_bars(console, label_width=8) as (progress, log):

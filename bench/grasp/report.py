@@ -167,9 +167,11 @@ def markdown(analysis: dict, rates: dict, roles: dict, rankers: list[str], rows:
 
 def figure(analysis: dict, rankers: list[str], path: Path) -> None:
     """Grouped bars, one group per object set, one bar per ranker, 1-SE error bars."""
+    # lazy: matplotlib takes about 0.5 s to import; only plotting needs it
     import matplotlib
 
     matplotlib.use("Agg")
+    # lazy: matplotlib takes about 0.5 s to import; only plotting needs it
     import matplotlib.pyplot as plt
 
     sets = [s for s in SETS if analysis[s]["n"]]

@@ -51,6 +51,7 @@ from pbd.ranking import ranking_context
 from pbd.robot import GraspOutcome
 from pbd.segment import Segment
 from sim.camera import DepthNoise, HeadCamera
+from sim.execution import Manipulator, execute_grasp, plan_grasp
 from sim.fetch_model import FINGER_JOINTS
 from sim.scene import object_kind
 from sim.world import STOW_POSE, SimWorld
@@ -159,8 +160,6 @@ class TrialRig:
     """A world with the Fetch and a table, the head camera, the manipulator and the plugins."""
 
     def __init__(self, settings: RigSettings = RigSettings()):
-        from sim.execution import Manipulator
-
         self.settings = settings
         self.world = SimWorld()
         self.world.add_table()
@@ -221,8 +220,6 @@ class TrialRig:
     def reachable(self, look: Look, index: int, seed: int) -> bool:
         """Whether the arm finds a plan for candidate ``index`` (as executed); nothing moves. Cached."""
         if index not in look.feasible:
-            from sim.execution import plan_grasp
-
             self._reseed(stable_seed(seed, "plan", index))
             look.feasible[index] = not isinstance(plan_grasp(self.manipulator, look.executed(index)), str)
         return look.feasible[index]
@@ -231,8 +228,6 @@ class TrialRig:
         """Execute candidate ``index`` (with the trial's calibration error, or ``error``) from the current
         state, then put the state back; the outcome and the object's rotation (degrees) between rest
         and the end of the hold. Stage 'ik' means no plan was found and nothing moved."""
-        from sim.execution import execute_grasp
-
         world = self.world
         body = world.objects[0].body
         with world.saved_state():

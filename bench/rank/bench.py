@@ -20,11 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.report import machine_line
 from pbd.grasp import Grasp
 from pbd.plugin_types import RankingContext, SelectionLearner, SelectionRecord
+from pbd.plugins import default_registry
 from pbd.preferences import PreferenceStore
 from pbd.segment import Segment
-from bench.report import machine_line
 
 TARGET_S = 0.1
 """The issue's figure: ranking 200 candidates in under 0.1 s on the project's 2-core machine."""
@@ -73,8 +74,6 @@ def run(ranker_name: str = "pairwise", candidates: int = 200, repeats: int = 20,
 
     ``registry`` defaults to the installed plugins (:func:`pbd.plugins.default_registry`).
     """
-    from pbd.plugins import default_registry
-
     ranker = (registry or default_registry()).get("ranker", ranker_name)
     if not isinstance(ranker, SelectionLearner):
         raise SystemExit(f"ranker {ranker_name!r} cannot be trained in a temporary workspace")

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import time
 import zlib
 from dataclasses import dataclass, field, replace
@@ -34,11 +35,24 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from pbd.errors import LandmarkNotFound, ReplayBenchError, UnreachableError
-from pbd.progress import PhaseProgress, no_progress
-from bench.replay.demo import Seen, Watcher, demonstrate, file_sha, frame_error, open_world, registry
+from bench.replay import report as replay_report
+from bench.replay.demo import (
+    Seen,
+    Watcher,
+    demonstrate,
+    file_sha,
+    frame_error,
+    open_world,
+    registry,
+)
 from bench.report import check_settings
 from bench.workers import run_tasks
+from pbd.atomic import atomic_write_text
+from pbd.cli_run import with_strategy
+from pbd.errors import LandmarkNotFound, ReplayBenchError, UnreachableError
+from pbd.interpreter import Interpreter
+from pbd.loader import dump_program, load_program
+from pbd.progress import PhaseProgress, no_progress
 from sim.scene import PerturbLevel
 
 STRATEGIES = ("ranked", "demonstrated")
@@ -135,10 +149,6 @@ class Trial:
 
 def run_trial(trial: Trial, info: dict) -> dict:
     """Replay one trial; the CSV row (never raises for the trial's own failure, only reports it)."""
-    from pbd.cli_run import with_strategy
-    from pbd.interpreter import Interpreter
-    from pbd.loader import load_program
-
     t0 = time.perf_counter()
     level = trial.level
     row = {"program": trial.program, "level": level.name, "displacement_m": level.displacement_m,
@@ -186,8 +196,6 @@ def _describe(row: dict, watcher: Watcher, info: dict) -> None:
 
 def _stage(action: str, error: Exception) -> str:
     """A short failure class for tables: the grasp or place stage, or what went wrong before moving."""
-    import re
-
     text = str(error)
     if isinstance(error, LandmarkNotFound) or isinstance(error.__cause__, LandmarkNotFound):
         return "landmark"
@@ -217,8 +225,6 @@ def _settings(config: ReplayConfig) -> dict:
 def _check_out(config: ReplayConfig, out: Path) -> dict:
     """``run.json``'s settings, written when new; SettingsChanged when an earlier run used others, or
     other sizes for a level of the same name (new levels may be added)."""
-    from pbd.atomic import atomic_write_text
-
     path = out / "run.json"
     settings = _settings(config)
     levels = {lv.name: lv.model_dump() for lv in config.levels}
@@ -234,9 +240,6 @@ def _check_out(config: ReplayConfig, out: Path) -> dict:
 
 def prepare(config: ReplayConfig, out: Path, log: Callable[[str], None]) -> dict[str, str]:
     """Demonstrate every program that has no demonstration in ``out`` yet; program name -> demonstrated file."""
-    from pbd.atomic import atomic_write_text
-    from pbd.loader import dump_program, load_program
-
     files: dict[str, str] = {}
     (out / "demonstrations").mkdir(parents=True, exist_ok=True)
     for path in config.programs:
@@ -290,8 +293,6 @@ class Summary:
 def run(config: ReplayConfig, progress: PhaseProgress = no_progress,
         log: Callable[[str], None] = lambda message: None) -> Summary:
     """Demonstrate, replay what is not in ``OUT/trials.csv`` yet, and write the report."""
-    from bench.replay import report as replay_report
-
     for strategy in config.strategies:
         if strategy not in STRATEGIES:
             raise ReplayBenchError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")

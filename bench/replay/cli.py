@@ -10,12 +10,19 @@ from pathlib import Path
 
 from rich.console import Console
 
+from bench.replay import bench as replay_bench
+from bench.replay.bench import (
+    DEFAULT_LEVELS,
+    DEFAULT_PROGRAMS,
+    LEVELS,
+    ReplayConfig,
+    parse_level,
+    quick,
+)
 from pbd.progress import phase_bars
 
 
 def add_parser(bench):
-    from bench.replay.bench import DEFAULT_LEVELS, DEFAULT_PROGRAMS, LEVELS
-
     levels = "; ".join(f"{name} = {lv.displacement_m * 100:g} cm, {lv.turn_deg:g} deg, {lv.distractors} apart"
                        + (f", {lv.touching} touching" if lv.touching else "") for name, lv in LEVELS.items())
     p = bench.add_parser(
@@ -41,8 +48,6 @@ def add_parser(bench):
 
 
 def config_from_args(args: argparse.Namespace):
-    from bench.replay.bench import ReplayConfig, parse_level, quick
-
     config = ReplayConfig(
         programs=tuple(args.programs), trials=args.trials,
         strategies=tuple(s.strip() for s in args.strategies.split(",") if s.strip()),
@@ -53,8 +58,6 @@ def config_from_args(args: argparse.Namespace):
 
 
 def main(args: argparse.Namespace) -> int:
-    from bench.replay import bench as replay_bench
-
     console = Console(highlight=False)
     config = config_from_args(args)
     with phase_bars(console, label_width=10) as (progress, log):

@@ -23,7 +23,15 @@ from typing import Iterator
 
 import numpy as np
 
+from pbd import features
 from pbd.errors import DemonstrationFailed, PbdError, UnreachableError
+from pbd.events import StepFailed, StepFinished
+from pbd.interpreter import Interpreter
+from pbd.loader import load_program
+from pbd.plugins import default_registry
+from pbd.program import SelectGraspStep
+from pbd.steps.frame import grasp_in_object_frame
+from sim.ground_truth import ground_truth_pose
 
 DEMONSTRATION_TRIES = 8
 """Candidates the scripted demonstrator executes in vain per select-grasp step before giving up."""
@@ -52,8 +60,6 @@ def workspace(path: Path | None) -> Iterator[None]:
 
 
 def registry():
-    from pbd.plugins import default_registry
-
     return default_registry()
 
 
@@ -78,8 +84,6 @@ def object_at(robot, cloud, segment) -> str:
 
 def body_pose(robot, name: str) -> np.ndarray | None:
     """4x4 true pose of the body of the object called ``name`` (None for '')."""
-    from sim.ground_truth import ground_truth_pose
-
     if not name:
         return None
     pose = ground_truth_pose(robot.world, name)
@@ -124,9 +128,6 @@ class Watcher:
         self.attempts: int | None = None
 
     def __call__(self, event) -> None:
-        from pbd import features
-        from pbd.events import StepFailed, StepFinished
-
         if isinstance(event, StepFailed) and self.failed is None:
             self.failed = event
         if not isinstance(event, StepFinished):
@@ -161,9 +162,6 @@ def demonstrate(program_path: str, noise: bool, seed: int, ranker: str | None, w
     """The scripted demonstration of one program (module docstring), with the camera noise, ranker and
     segmenter the replays will use; returns (the program with its grasps recorded and strategy
     'demonstrated', plain data on what was chosen and seen). DemonstrationFailed when nothing works."""
-    from pbd.loader import load_program
-    from pbd.program import SelectGraspStep
-
     program = load_program(program_path).model_copy(deep=True)
     selects = [s for s in program.steps if isinstance(s, SelectGraspStep)]
     attempt = _Attempt(program, {s.id: 0 for s in selects})
@@ -194,10 +192,6 @@ class _Attempt:
 
     def run(self, robot, overrides: dict, seed: int) -> str | None:
         """None when the whole program succeeded, else the select-grasp step whose choice must change."""
-        from pbd.events import StepFinished
-        from pbd.interpreter import Interpreter
-        from pbd.program import SelectGraspStep
-
         watcher = Watcher(robot)
         interpreter = Interpreter(self.program, robot, registry(), overrides=overrides, observers=[watcher],
                                   chooser_source="replay-bench", seed=seed)
@@ -223,8 +217,6 @@ class _Attempt:
 
     def _select(self, executor, step) -> bool:
         """Execute the first untried candidate the arm can reach; record it when it held."""
-        from pbd.steps.frame import grasp_in_object_frame
-
         grasp_set = executor.state.grasp_sets[step.grasps]
         for choice in range(self.first_untried[step.id], len(grasp_set.ranked)):
             try:

@@ -20,8 +20,8 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
-from pbd.atomic import atomic_write_text
 from bench.report import date_utc, machine_line, markdown_table
+from pbd.atomic import atomic_write_text
 
 Z_95 = 1.959964
 
@@ -202,9 +202,11 @@ def markdown(config, rows: list[dict], summary: dict, meta: dict) -> str:
 
 def plot(config, summary: dict, path: Path) -> None:
     """Success against perturbation size, one panel per program and one for all, Wilson intervals as bars."""
+    # lazy: matplotlib takes about 0.5 s to import; only plotting needs it
     import matplotlib
 
     matplotlib.use("Agg")
+    # lazy: matplotlib takes about 0.5 s to import; only plotting needs it
     import matplotlib.pyplot as plt
 
     programs = list(summary["programs"])

@@ -22,13 +22,13 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from bench.report import date_utc, machine_line, markdown_table
 from pbd.data import mosd
-from pbd.errors import DatasetError, PbdError, PluginFailed
 from pbd.data.pcd import read_pcd
 from pbd.data.segmetrics import SegScores, pool, score_scene, segment_ids
+from pbd.errors import DatasetError, PbdError, PluginFailed
 from pbd.plugins import default_registry
 from pbd.progress import phase_bars
-from bench.report import date_utc, machine_line, markdown_table
 
 DEFAULT_SEGMENTERS = ("euclidean", "richtsfeld")
 """Benchmarked when no ``--segmenter`` is given (plus ``oracle`` when it is installed)."""
@@ -312,9 +312,11 @@ def _write_scenes_csv(results: list[SceneResult], path: Path) -> None:
 
 def plot_f_by_category(groups: list[GroupResult], path: Path) -> None:
     """Grouped bars of Overlap F per category and overall, one colour per segmenter (matplotlib, Agg)."""
+    # lazy: matplotlib takes about 0.5 s to import; only plotting needs it
     import matplotlib
 
     matplotlib.use("Agg")
+    # lazy: matplotlib takes about 0.5 s to import; only plotting needs it
     import matplotlib.pyplot as plt
 
     names = list(dict.fromkeys(g.segmenter for g in groups))

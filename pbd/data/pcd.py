@@ -17,6 +17,7 @@ import numpy as np
 
 from pbd.cloud import PointCloud
 from pbd.errors import DatasetError
+from pbd.geometry import quaternion_from_matrix
 
 FIELDS = ("label", "x", "y", "z", "rgba")
 """The fields :func:`write_pcd` writes, in this order (the mOSD layout)."""
@@ -42,6 +43,7 @@ def read_pcd(path: str | Path, frame: str = "sensor") -> PointCloud:
     if not path.is_file():
         raise DatasetError(str(path), "file not found" if not path.exists() else "not a file")
     try:
+        # lazy: pypcd4 is needed only when a PCD file is read or written
         import pypcd4
 
         pcd = pypcd4.PointCloud.from_path(path)
@@ -81,6 +83,7 @@ def write_pcd(cloud: PointCloud, path: str | Path, viewpoint: tuple[float, ...] 
     ``viewpoint`` (tx, ty, tz, qw, qx, qy, qz) defaults to the camera pose when the cloud has a
     :class:`pbd.cloud.CameraInfo`, else to the cloud's ``meta['viewpoint']``, else identity.
     """
+    # lazy: pypcd4 is needed only when a PCD file is read or written
     import pypcd4
 
     path = Path(path)
@@ -133,8 +136,6 @@ def _unpack_rgb(data: np.ndarray, names: tuple[str, ...], n_points: int) -> np.n
 
 def _viewpoint_of(cloud: PointCloud) -> tuple[float, ...]:
     if cloud.camera is not None:
-        from pbd.geometry import quaternion_from_matrix
-
         pose = np.asarray(cloud.camera.base_from_camera, dtype=float)
         qx, qy, qz, qw = quaternion_from_matrix(pose[:3, :3])
         return (*pose[:3, 3].tolist(), qw, qx, qy, qz)

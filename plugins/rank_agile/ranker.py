@@ -18,7 +18,16 @@ from pathlib import Path
 import numpy as np
 
 from pbd.plugin_types import Ranking, RankingContext
+from plugins.rank_agile.features import candidate_features
+from plugins.rank_agile.labels import labels_path
+from plugins.rank_agile.model_file import (
+    DEFAULT_MODEL_PATH,
+    ModelCache,
+    model_path,
+    trained_model_path,
+)
 from plugins.rank_agile.scoring import classifier_ranking
+from plugins.rank_agile.training import train_from_labels
 
 NO_POINTS_WARNING = "no environment points around the object: every grasp image is empty; ranked by pointwise"
 
@@ -34,8 +43,6 @@ class AgileRanker:
     version = "1.0"
 
     def __init__(self, model_path: str | os.PathLike | None = None, workspace: str | os.PathLike | None = None):
-        from plugins.rank_agile.model_file import ModelCache
-
         self.explicit_model = None if model_path is None else Path(model_path)
         self.workspace = None if workspace is None else Path(workspace)
         self._cache = ModelCache()
@@ -43,8 +50,6 @@ class AgileRanker:
     @property
     def model_path(self) -> Path:
         """The model file :meth:`rank` uses (see the module docstring)."""
-        from plugins.rank_agile.model_file import DEFAULT_MODEL_PATH, trained_model_path
-
         if self.explicit_model is not None:
             return self.explicit_model
         return trained_model_path(self.workspace) or DEFAULT_MODEL_PATH
@@ -54,8 +59,6 @@ class AgileRanker:
         return self._cache.get(self.model_path)
 
     def rank(self, context: RankingContext) -> Ranking:
-        from plugins.rank_agile.features import candidate_features
-
         model = self.model()
         X = candidate_features(context.env_points_m, context.candidates)
         order, scores = classifier_ranking(model.svm, X, context.metrics)
@@ -65,9 +68,5 @@ class AgileRanker:
     def train(self, workspace: str | os.PathLike | None = None, progress=None, folds: int = 5, seed: int = 0):
         """Train from ``<workspace>/grasp_labels.sqlite`` (``pbd ranker label``), write
         ``<workspace>/models/agile.npz``; returns a :class:`plugins.rank_agile.training.TrainingReport`."""
-        from plugins.rank_agile.labels import labels_path
-        from plugins.rank_agile.model_file import model_path
-        from plugins.rank_agile.training import train_from_labels
-
         ws = workspace if workspace is not None else self.workspace
         return train_from_labels(labels_path(ws), model_path(ws), folds=folds, seed=seed, progress=progress)

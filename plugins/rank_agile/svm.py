@@ -77,6 +77,7 @@ class PolySvm:
 def fit_sklearn(X: np.ndarray, y: np.ndarray):
     """The scikit-learn SVC, fitted (labels 0 failure, 1 success). Deterministic: without probability
     estimates libsvm draws no random folds."""
+    # lazy: scikit-learn loads only when a model is trained or used
     from sklearn.svm import SVC
 
     svc = SVC(kernel="poly", degree=DEGREE, C=C, coef0=COEF0, gamma="scale", class_weight=CLASS_WEIGHT,

@@ -31,6 +31,7 @@ import numpy as np
 from pbd.errors import ModelError
 from plugins.rank_agile import svm as svm_module
 from plugins.rank_agile.labels import LabelledGrasps, read_labels
+from plugins.rank_agile.model_file import make_header, save_model
 from plugins.rank_agile.scoring import pointwise_costs
 
 DEFAULT_FOLDS = 5
@@ -68,6 +69,7 @@ class CrossValidation:
 
 
 def _folds(data: LabelledGrasps, k: int, seed: int):
+    # lazy: scikit-learn loads only when a model is trained or used
     from sklearn.model_selection import StratifiedGroupKFold
 
     return StratifiedGroupKFold(n_splits=k, shuffle=True, random_state=seed).split(data.X, data.y, groups=data.looks)
@@ -190,9 +192,8 @@ def _sha256(path: Path) -> str:
 def train_from_labels(labels_path: Path, model_path: Path, folds: int = DEFAULT_FOLDS, seed: int = 0,
                       progress: Progress | None = None) -> TrainingReport:
     """Fit the SVM on every tried candidate of the label file, write the model atomically, report CV."""
+    # lazy: scikit-learn loads only when a model is trained or used
     import sklearn
-
-    from plugins.rank_agile.model_file import make_header, save_model
 
     progress = progress or _no_progress
     labels_path, model_path = Path(labels_path), Path(model_path)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 
 from pbd import hookimpl
-from pbd.preferences import pair_vectors, pairwise_rows
+from pbd.preferences import PreferenceStore, pair_vectors, pairwise_rows
 from plugins.rank_pairwise.commands import add_commands
 from plugins.rank_pairwise.ranker import FALLBACK_WARNING, PairwiseRanker
 
@@ -35,8 +35,6 @@ def pbd_grasp_rankers():
 @hookimpl
 def pbd_grasp_selected(record):
     """Store the selection in the workspace's preference store (one transaction); retrain if asked."""
-    from pbd.preferences import PreferenceStore
-
     store = PreferenceStore.for_workspace()
     store.add(record)
     if os.environ.get(AUTOTRAIN_ENV, "").strip().lower() in ("1", "true", "yes", "on") and store.stats().rows > 0:

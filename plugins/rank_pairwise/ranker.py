@@ -7,6 +7,9 @@ from pathlib import Path
 
 from pbd.plugin_types import Ranking, RankingContext
 from pbd.preferences import PreferenceStore, workspace_dir
+from plugins.rank_pairwise.model_file import ModelCache, model_path, trained_model_path
+from plugins.rank_pairwise.training import _no_progress, train_from_store
+from plugins.rank_pairwise.voting import pointwise_order, vote_ranking
 
 FALLBACK_WARNING = "no pairwise model yet: ranked by pointwise; train with `pbd ranker train`"
 
@@ -22,8 +25,6 @@ class PairwiseRanker:
     version = "1.0"
 
     def __init__(self, workspace: str | os.PathLike | None = None):
-        from plugins.rank_pairwise.model_file import ModelCache
-
         self.workspace = None if workspace is None else Path(workspace)
         self._cache = ModelCache()
 
@@ -33,14 +34,9 @@ class PairwiseRanker:
 
     @property
     def model_path(self) -> Path:
-        from plugins.rank_pairwise.model_file import model_path
-
         return model_path(self.workspace)
 
     def rank(self, context: RankingContext) -> Ranking:
-        from plugins.rank_pairwise.model_file import trained_model_path
-        from plugins.rank_pairwise.voting import pointwise_order, vote_ranking
-
         path = trained_model_path(self.workspace)
         if path is None:
             order, scores = pointwise_order(context.metrics)
@@ -51,9 +47,6 @@ class PairwiseRanker:
 
     def train(self, workspace: str | os.PathLike | None = None, progress=None, folds: int = 5, seed: int = 0):
         """Retrain from the store of ``workspace`` (default: this ranker's); returns a TrainingReport."""
-        from plugins.rank_pairwise.model_file import model_path
-        from plugins.rank_pairwise.training import _no_progress, train_from_store
-
         ws = workspace_dir(workspace if workspace is not None else self.workspace)
         store = PreferenceStore.for_workspace(ws)
         return train_from_store(store, model_path(ws), folds=folds, seed=seed, progress=progress or _no_progress)

@@ -19,6 +19,7 @@ import numpy as np
 
 from pbd.errors import ModelError
 from pbd.preferences import PairwiseDataset, PreferenceStore
+from plugins.rank_pairwise.model_file import make_header, save_model
 
 N_TREES = 50
 DEFAULT_FOLDS = 5
@@ -32,6 +33,7 @@ def _no_progress(description: str, completed: int, total: int) -> None:
 
 
 def fit_forest(X: np.ndarray, y: np.ndarray, seed: int = 0):
+    # lazy: scikit-learn loads only when a model is trained or used
     from sklearn.ensemble import RandomForestClassifier
 
     forest = RandomForestClassifier(n_estimators=N_TREES, random_state=seed, n_jobs=1)
@@ -51,6 +53,7 @@ class CrossValidation:
 def cross_validate(data: PairwiseDataset, folds: int = DEFAULT_FOLDS, seed: int = 0,
                    progress: Progress = _no_progress) -> CrossValidation | None:
     """Group k-fold by selection; None when there are fewer than two selections (nothing to hold out)."""
+    # lazy: scikit-learn loads only when a model is trained or used
     from sklearn.model_selection import GroupKFold
 
     n_selections = len(np.unique(data.selections))
@@ -105,8 +108,6 @@ class TrainingReport:
 def train_from_store(store: PreferenceStore, model_path: Path, folds: int = DEFAULT_FOLDS, seed: int = 0,
                      progress: Progress = _no_progress) -> TrainingReport:
     """Fit the forest on every stored selection, write the model file atomically, report CV accuracy."""
-    from plugins.rank_pairwise.model_file import make_header, save_model
-
     progress("reading the preference store", 0, 1)
     data = store.pairwise_dataset()
     n_selections = len(np.unique(data.selections))
@@ -116,6 +117,7 @@ def train_from_store(store: PreferenceStore, model_path: Path, folds: int = DEFA
                          "candidates yet; demonstrate some grasps first")
     cv = cross_validate(data, folds, seed, progress) if folds >= 2 else None
     progress("fitting the final model", 0, 1)
+    # lazy: scikit-learn loads only when a model is trained or used
     import sklearn.ensemble  # noqa: F401  (the first import takes ~0.7 s; keep it out of the fit time)
 
     t0 = time.perf_counter()

@@ -13,6 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
+from pbd.metrics import pointwise_scores
 from pbd.preferences import pair_vectors
 
 
@@ -26,10 +27,6 @@ class PairClassifier(Protocol):
 
 def pointwise_costs(metrics: np.ndarray) -> np.ndarray:
     """(n,) the pointwise score 0.2 * (m1 + ... + m5) of each candidate; lower is better."""
-    try:
-        from pbd.metrics import pointwise_scores
-    except ImportError:  # pbd.metrics lands with the end-to-end issue; the formula is the design's
-        return 0.2 * np.asarray(metrics, dtype=np.float64).sum(axis=1)
     return np.asarray(pointwise_scores(np.asarray(metrics, dtype=np.float64)), dtype=np.float64)
 
 

@@ -88,9 +88,16 @@ def make_svm(c: float = 10.0, gamma: float | str = "scale", probability: bool = 
     the data. That is what libsvm's ``probability=True`` does, and what scikit-learn 1.9 recommends
     instead of the now deprecated ``SVC(probability=True)``.
     """
+    # lazy: scikit-learn loads only when a model is trained or used
     from sklearn.calibration import CalibratedClassifierCV
+
+    # lazy: scikit-learn loads only when a model is trained or used
     from sklearn.pipeline import make_pipeline
+
+    # lazy: scikit-learn loads only when a model is trained or used
     from sklearn.preprocessing import MinMaxScaler
+
+    # lazy: scikit-learn loads only when a model is trained or used
     from sklearn.svm import SVC
 
     svc = SVC(C=c, gamma=gamma, kernel="rbf", random_state=seed)

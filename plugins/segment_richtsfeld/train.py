@@ -17,16 +17,32 @@ import shlex
 from dataclasses import dataclass
 
 import numpy as np
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    SpinnerColumn,
+    TextColumn,
+    TimeElapsedColumn,
+)
 
-from pbd.data import mosd
 from pbd.cli_groups import CommandGroup
 from pbd.cloud import PointCloud
-from pbd.errors import DatasetError
+from pbd.data import mosd
 from pbd.data.pcd import read_pcd
 from pbd.data.segmetrics import gt_objects
+from pbd.errors import DatasetError
 from plugins.segment_richtsfeld.patches import PatchParams
+from plugins.segment_richtsfeld.relations import ASSEMBLY_FEATURES, STRUCTURAL_FEATURES
 from plugins.segment_richtsfeld.segmenter import Analysis, analyse
-from plugins.segment_richtsfeld.svm_model import GridParams, PriorStats, RelationModel, fit_classifier, make_svm
+from plugins.segment_richtsfeld.svm_model import (
+    GridParams,
+    PriorStats,
+    RelationModel,
+    fit_classifier,
+    make_svm,
+)
 
 C_GRID = (1.0, 10.0, 100.0)
 GAMMA_GRID = (0.05, 0.2, 0.5)
@@ -102,6 +118,7 @@ def collect(scenes: list[mosd.Scene], grid_params: GridParams, patch_params: Pat
 def choose_hyperparameters(x: np.ndarray, y: np.ndarray, groups: np.ndarray, seed: int = 0) -> tuple[dict, dict]:
     """(best C and gamma, their cross-validated scores) by ROC AUC over folds grouped by scene
     (stratified, so every fold holds both classes); defaults when there is too little data to fold."""
+    # lazy: scikit-learn loads only when a model is trained or used
     from sklearn.model_selection import GridSearchCV, StratifiedGroupKFold
 
     folds = min(CV_FOLDS, len(np.unique(groups)), int(y.sum()), int(len(y) - y.sum()))
@@ -135,8 +152,6 @@ def train(
     seed: int = 0,
 ) -> RelationModel:
     """Fit both SVMs on the relations of ``scenes``; hyper-parameters searched unless both are given."""
-    from plugins.segment_richtsfeld.relations import ASSEMBLY_FEATURES, STRUCTURAL_FEATURES
-
     structural, assembly, candidates = collect(scenes, grid_params, patch_params, progress)
     classifiers, stats, report = {}, {}, {}
     kinds = (("structural", structural, len(STRUCTURAL_FEATURES)), ("assembly", assembly, len(ASSEMBLY_FEATURES)))
@@ -190,9 +205,6 @@ def add_commands(segmenter: CommandGroup) -> None:
 
 def run_train(args: argparse.Namespace) -> int:
     """Train, save and report; returns the exit code."""
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
-
     console = Console()
     scenes: list[mosd.Scene] = []
     roots = [mosd.resolve_dataset(d) for d in (args.dataset or [None])]
@@ -233,6 +245,7 @@ def command_line(args: argparse.Namespace) -> str:
 
 
 def _sklearn_version() -> str:
+    # lazy: scikit-learn loads only when a model is trained or used
     import sklearn
 
     return sklearn.__version__

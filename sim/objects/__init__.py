@@ -14,7 +14,7 @@ The kinds of :mod:`sim.catalog` (box, can, mug, ...) can be used in object sets 
 from __future__ import annotations
 
 from sim.objects import household, tools
-from sim.objects.entry import ROLES, BenchObject
+from sim.objects.entry import ROLES, BenchObject, extent_m
 
 __all__ = ["BenchObject", "ROLES", "OBJECTS", "object_names", "get_object", "catalog_table"]
 
@@ -37,8 +37,6 @@ def get_object(name: str) -> BenchObject:
 
 def catalog_table() -> list[dict]:
     """Plain rows describing every object (for docs and ``--list``): name, role, family, mass, friction, size."""
-    from sim.objects.entry import extent_m
-
     rows = []
     for name in object_names():
         obj = OBJECTS[name]

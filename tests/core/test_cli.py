@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pbd.cli_commands
 import pbd.loader
 from pbd.cli import main
 
@@ -66,7 +67,7 @@ def test_validate_checks_every_file_even_after_one_crashes(tmp_path, capsys, mon
             raise RuntimeError("boom")
         return real(path, known_plugins=known_plugins)
 
-    monkeypatch.setattr(pbd.loader, "load_program", load)
+    monkeypatch.setattr(pbd.cli_commands, "load_program", load)
     good = ROOT / "programs" / "pick-and-place.yaml"
     assert main(["validate", str(crashing), str(good)]) == 2, "expected a failure exit for the crashing file"
     out = capsys.readouterr().out

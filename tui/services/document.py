@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from pydantic import BaseModel
 
 from pbd.errors import ProgramError, ProgramValidationError
 from pbd.loader import dump_program, load_program, parse_program, save_program
@@ -237,8 +238,6 @@ class ProgramDocument:
 def _carry_flow_style(old, new) -> None:
     """Mappings the user wrote in flow style (``plugins: {segmenter: oracle}``) stay so: the flags the
     loader remembered on ``old`` are copied to the same places in ``new`` (steps matched by id)."""
-    from pydantic import BaseModel
-
     def copy(a, b) -> None:
         if not (isinstance(a, BaseModel) and isinstance(b, BaseModel)) or type(a) is not type(b):
             return

@@ -70,18 +70,11 @@ class RobotSession:
 
 
 def scene_names(backend_name: str, backend) -> list[str]:
-    """Scenes a backend offers: its ``scene_names()`` if it is a :class:`pbd.plugin_types.SceneCatalog`,
-    the simulator's bundled scenes for ``sim``, else none (a real robot has only the scene in front of it)."""
+    """Scenes a backend offers: its ``scene_names()`` if it is a :class:`pbd.plugin_types.SceneCatalog`
+    (the simulator is), else none (a real robot has only the scene in front of it)."""
     if isinstance(backend, SceneCatalog):
         try:
             return list(backend.scene_names())
-        except Exception:
-            return []
-    if backend_name == "sim":
-        try:
-            from sim.scene import scene_names as sim_scenes
-
-            return list(sim_scenes())
         except Exception:
             return []
     return []
