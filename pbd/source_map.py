@@ -27,6 +27,8 @@ Position = tuple[int, int]
 
 MAX_DEPTH = 50
 """Deepest nesting of lists and mappings read, counted from the top (a program nests 6 deep)."""
+MAX_NODES = 5_000
+"""Most YAML values (scalars, lists, mappings) a program may hold: a bundled program has 70 to 110."""
 MAX_ALIAS_NODES = 10_000
 """Most nodes that YAML aliases (``*name``) and merge keys (``<<``) may add to the data by repeating a
 part of the file; a few aliases in a program add tens, an "alias bomb" billions."""
@@ -149,19 +151,27 @@ def _control_character(text: str, file: str) -> ProgramError | None:
 
 
 class _BoundedLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, refusing nesting deeper than :data:`MAX_DEPTH` while it composes (its
-    composer recurses once per level, so a deep file would otherwise raise RecursionError)."""
+    """PyYAML's safe loader, refusing nesting deeper than :data:`MAX_DEPTH` (its composer recurses once
+    per level, so a deep file would otherwise raise RecursionError) and more than :data:`MAX_NODES`
+    values (PyYAML reads about 10,000 values a second here) while it composes."""
 
     def __init__(self, text: str):
         super().__init__(text)
         self._depth = 0
+        self._nodes = 0
 
     def compose_node(self, parent, index):
         self._depth += 1
+        self._nodes += 1
         try:
             if self._depth > MAX_DEPTH + 1:  # the top node is level 0, as in the paths of the data
                 mark = self.peek_event().start_mark
                 raise _Refused((), (mark.line + 1, mark.column + 1), _too_deep())
+            if self._nodes > MAX_NODES:
+                mark = self.peek_event().start_mark
+                raise _Refused((), (mark.line + 1, mark.column + 1),
+                               f"holds more than {MAX_NODES} values (a step has about 20; a program of "
+                               f"{MAX_NODES // 20} steps would fit)")
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1

@@ -9,14 +9,18 @@ threshold`` goes left), takes each tree's leaf fractions, sums the trees in orde
 number. So a model file holds plain arrays (no pickle: loading cannot run code) and does not depend on
 the scikit-learn version that fitted it.
 
-Inputs must be finite (a pairwise vector always is). The trees are walked level by level for all rows
-and all trees at once: 200 candidates (39,800 pairs) take about 0.3 s on the 2-core test machine, four
-times scikit-learn's compiled walk; 50 candidates (2,450 pairs) about 20 ms.
+Inputs must be finite (a pairwise vector always is). Prediction rebuilds scikit-learn's compiled trees
+from the arrays (``sklearn.tree._tree.Tree``, filled with the stored nodes: no pickle involved) and sums
+their leaf fractions in order, so it is as fast as the fitted forest (200 candidates, 39,800 pairs, in
+about 0.08 s). Where that is not possible (a scikit-learn whose tree internals differ), the trees are
+walked with numpy, level by level for all rows and all trees at once: the same numbers, about four
+times slower.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -54,9 +58,50 @@ class TreeForest:
 
     def predict_proba(self, X: np.ndarray) -> np.ndarray:
         """(n, C) class probabilities: the mean over trees of each tree's leaf fractions."""
-        X32 = np.asarray(X, dtype=np.float32)
+        X32 = np.ascontiguousarray(X, dtype=np.float32)
         if X32.ndim != 2:
             raise ValueError(f"expected a 2-d input, got shape {X32.shape}")
+        internal = self.children_left != LEAF
+        if internal.any() and X32.shape[1] <= int(self.feature[internal].max()):
+            raise ValueError(f"expected at least {int(self.feature[internal].max()) + 1} columns, got {X32.shape[1]}")
+        if self._compiled is not None:
+            proba = np.zeros((len(X32), len(self.classes_)))
+            for tree in self._compiled:  # summed tree by tree, in order, as scikit-learn does
+                proba += tree.predict(X32).reshape(len(X32), -1)
+            return proba / self.n_trees
+        return self._walk(X32)
+
+    @cached_property
+    def _compiled(self) -> list | None:
+        """scikit-learn ``Tree`` objects holding these nodes, or None where that cannot be done."""
+        try:
+            # lazy: scikit-learn loads only when a model is used
+            from sklearn.tree._tree import NODE_DTYPE, Tree
+        except ImportError:
+            return None
+        trees, start = [], 0
+        n_classes = np.array([len(self.classes_)], dtype=np.intp)
+        n_features = int(self.feature[self.children_left != LEAF].max(initial=0)) + 1
+        try:
+            for count in self.node_counts.tolist():
+                end = start + count
+                nodes = np.zeros(count, dtype=NODE_DTYPE)
+                nodes["left_child"] = self.children_left[start:end]
+                nodes["right_child"] = self.children_right[start:end]
+                nodes["feature"] = self.feature[start:end]
+                nodes["threshold"] = self.threshold[start:end]
+                tree = Tree(n_features, n_classes, 1)
+                tree.__setstate__({"max_depth": _depth(self.children_left[start:end], self.children_right[start:end]),
+                                   "node_count": count, "nodes": nodes,
+                                   "values": np.ascontiguousarray(self.value[start:end, None, :], dtype=np.float64)})
+                trees.append(tree)
+                start = end
+        except (TypeError, ValueError, KeyError):  # another scikit-learn's layout: walk with numpy
+            return None
+        return trees
+
+    def _walk(self, X32: np.ndarray) -> np.ndarray:
+        """:meth:`predict_proba` in numpy: every row down every tree, one level per pass."""
         offsets = np.concatenate([[0], np.cumsum(self.node_counts)[:-1]]).astype(np.int64)
         left = self.children_left.astype(np.int64)
         right = self.children_right.astype(np.int64)
@@ -140,3 +185,11 @@ class TreeForest:
                    np.concatenate([tree.feature for tree in trees]).astype(np.int32),
                    np.concatenate([tree.threshold for tree in trees]).astype(np.float64),
                    value.astype(np.float64))
+
+
+def _depth(left: np.ndarray, right: np.ndarray) -> int:
+    """Depth of one tree (a leaf alone has depth 0); children come after their parent, as sklearn stores them."""
+    depth = np.zeros(len(left), dtype=np.int64)
+    for node in np.flatnonzero(left != LEAF).tolist():
+        depth[left[node]] = depth[right[node]] = depth[node] + 1
+    return int(depth.max())

@@ -7,7 +7,7 @@ import time
 import pytest
 
 from pbd.errors import ProgramError
-from pbd.source_map import MAX_ALIAS_NODES, MAX_DEPTH, read_yaml
+from pbd.source_map import MAX_NODES, MAX_ALIAS_NODES, MAX_DEPTH, read_yaml
 
 SECONDS = 2.0
 """The most any of these files may take to be refused (they take milliseconds)."""
@@ -53,7 +53,8 @@ def test_a_long_chain_of_merges_is_refused_not_a_recursion_error():
     # 1000 mappings, each merging the one before: too deep for the merge resolver, refused.
     lines = ["m0: &m0 {a: 1}"] + [f"m{i}: &m{i} {{<<: *m{i - 1}, k{i}: 1}}" for i in range(1, 1000)]
     err = _refused("\n".join(lines) + "\n")
-    assert "repeat more than" in err.problem or "merge keys ('<<') nested deeper" in err.problem, err.message()
+    assert any(why in err.problem for why in ("repeat more than", "merge keys ('<<') nested deeper", "holds more than")), \
+        err.message()
 
 
 @pytest.mark.parametrize(
@@ -155,3 +156,10 @@ def test_a_few_aliases_are_read():
     # Aliases well inside the budget expand as YAML says.
     data, _, problems = read_yaml("a: &a [1, 2, 3]\nb: [*a, *a]\n")
     assert problems == [] and data["b"] == [[1, 2, 3], [1, 2, 3]], f"expected the alias expanded, got {data}"
+
+
+def test_a_file_with_too_many_values_is_refused_where_the_limit_is_crossed():
+    # 6000 one-character list items: small in bytes, but more values than a program may hold
+    err = _refused("steps: [" + ", ".join(["1"] * 6000) + "]\n")
+    assert f"holds more than {MAX_NODES} values" in err.problem, err.message()
+    assert err.line == 1 and err.column > 1, f"expected the position of the value past the limit, got {err.line}:{err.column}"

@@ -194,8 +194,11 @@ def test_the_array_forest_predicts_exactly_as_scikit_learn(n_rows, n_trees_seed)
     ours = TreeForest.from_arrays(TreeForest.from_sklearn(forest).to_arrays())
     probe = np.concatenate([rng.normal(scale=3.0, size=(3000, 11)), X,
                             X + rng.choice([-1e-7, 0.0, 1e-7], size=X.shape)])  # also right at the thresholds
+    assert ours._compiled is not None, "expected scikit-learn's compiled trees rebuilt from the arrays"
     assert np.array_equal(ours.predict_proba(probe), forest.predict_proba(probe)), (
         "expected predict_proba equal to scikit-learn's, bit for bit")
+    assert np.array_equal(ours._walk(np.ascontiguousarray(probe, dtype=np.float32)), forest.predict_proba(probe)), (
+        "expected the numpy walk (used where the compiled trees cannot be rebuilt) equal too")
     assert ours.classes_.tolist() == forest.classes_.tolist()
 
 
