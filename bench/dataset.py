@@ -13,6 +13,7 @@ from pathlib import Path
 
 from rich.console import Console
 
+from pbd import cli_types
 from pbd.data.pcd import write_pcd
 from pbd.progress import phase_bars
 from sim.plugin import SimBackend
@@ -45,7 +46,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     r = sub.add_parser("render", help="render perturbed scenes with ground-truth labels as PCD files")
     r.add_argument("--scene", action="append", required=True, metavar="SCENE",
                    help="scene name or YAML path; repeatable")
-    r.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 per scene (default 10)")
+    r.add_argument("--seeds", type=cli_types.positive, default=10, help="seeds 0..N-1 per scene (default 10)")
     r.add_argument("--out", type=Path, required=True, help="dataset directory (files go to OUT/SPLIT/)")
     r.add_argument("--split", default="learn", help="sub-folder (default learn)")
     r.add_argument("--noise", action="store_true", help="structured-light depth noise on")

@@ -13,7 +13,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.markup import escape
 
-from pbd import snapshot
+from pbd import cli_types, snapshot
 from pbd.errors import OutputError, ProgramValidationError
 from pbd.events import (
     Notice,
@@ -47,7 +47,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
 def add_parser(commands: argparse._SubParsersAction) -> None:
     p = commands.add_parser("run", help="run a saved program on the robot (the simulator by default)")
     p.add_argument("program", type=Path, metavar="PROGRAM")
-    p.add_argument("--seed", type=int, default=None, help="perturb the scene reproducibly (default: as written)")
+    p.add_argument("--seed", type=cli_types.seed, default=None, help="perturb the scene reproducibly (default: as written)")
     p.add_argument("--gui", action="store_true", help="open the pybullet window (needs a display)")
     p.add_argument("--out", type=Path, default=Path("runs"), help="where run records go (default: runs/)")
     add_run_options(p)

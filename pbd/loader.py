@@ -25,7 +25,6 @@ load-save-load gives an equal program. Comments are not kept. The file is replac
 from __future__ import annotations
 
 import os
-import stat
 from functools import cache
 from typing import Annotated, Any, Mapping, Sequence
 
@@ -37,6 +36,7 @@ from pbd.errors import ProgramError, ProgramValidationError
 from pbd.program import PROGRAM_VERSION, Program, _Step
 from pbd.schema_errors import STEP_MODELS, step_id_at, translate, version_error
 from pbd.source_map import Path, SourceMap, is_empty, read_yaml
+from pbd.user_files import Unreadable, read_user_text, too_large
 from pbd.validation import INVALID, check_program
 
 MAX_PROGRAM_BYTES = 64 * 1024
@@ -59,37 +59,13 @@ def load_program(path: str | os.PathLike, known_plugins: KnownPlugins | None = N
 
 
 def read_program_text(file: str) -> str:
-    """The UTF-8 text of the program file ``file``; raises ProgramValidationError when it cannot be read.
-
-    A FIFO, a device (``/dev/zero``) or a directory is refused before it is opened (reading one could
-    block or never end); the file is then opened without blocking and read at most
-    :data:`MAX_PROGRAM_BYTES` + 1 bytes, so a file that grows meanwhile is refused too.
-    """
-
-    def refuse(detail: str, line: int | None = None, column: int | None = None) -> ProgramValidationError:
-        error = ProgramError(f"cannot read the program: {detail}", file=file, line=line, column=column)
-        return ProgramValidationError(file, [error])
-
+    """The UTF-8 text of the program file ``file``, a regular file of at most :data:`MAX_PROGRAM_BYTES`
+    (:func:`pbd.user_files.read_user_text`); raises ProgramValidationError when it cannot be read."""
     try:
-        if (kind := _not_regular(os.stat(file).st_mode)) is not None:
-            raise refuse(f"it is {kind}, not a regular file")
-        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
-        with os.fdopen(fd, "rb") as f:
-            if (kind := _not_regular(os.fstat(f.fileno()).st_mode)) is not None:  # replaced since the stat
-                raise refuse(f"it is {kind}, not a regular file")
-            data = f.read(MAX_PROGRAM_BYTES + 1)
-    except OSError as exc:
-        raise refuse(exc.strerror or str(exc)) from exc
-    if len(data) > MAX_PROGRAM_BYTES:
-        raise refuse(_too_large())
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        before = data[: exc.start].decode("utf-8", errors="replace").splitlines(keepends=True) or [""]
-        if before[-1].endswith(("\n", "\r")):
-            before.append("")
-        bad = data[exc.start : exc.start + 1].hex()
-        raise refuse(f"not UTF-8 text (byte 0x{bad})", len(before), len(before[-1]) + 1) from None
+        return read_user_text(file, MAX_PROGRAM_BYTES, "a program")
+    except Unreadable as exc:
+        error = ProgramError(f"cannot read the program: {exc.detail}", file=file, line=exc.line, column=exc.column)
+        raise ProgramValidationError(file, [error]) from exc.__cause__
 
 
 def parse_program(text: str, file: str = "<string>", known_plugins: KnownPlugins | None = None) -> Program:
@@ -97,7 +73,7 @@ def parse_program(text: str, file: str = "<string>", known_plugins: KnownPlugins
 
     Text longer than :data:`MAX_PROGRAM_BYTES` characters is refused unread."""
     if len(text) > MAX_PROGRAM_BYTES:
-        raise ProgramValidationError(file, [ProgramError(f"cannot read the program: {_too_large()}", file=file)])
+        raise ProgramValidationError(file, [ProgramError(f"cannot read the program: {too_large(MAX_PROGRAM_BYTES, 'a program')}", file=file)])
     data, positions, problems = read_yaml(text, file)
     errors = [_with_step_id(err, path, data) for path, err in problems]
     if not isinstance(data, dict):
@@ -137,19 +113,6 @@ def dump_program(program: Program) -> str:
 
 
 # --- loading helpers ---------------------------------------------------------------------------
-
-
-def _not_regular(mode: int) -> str | None:
-    """What a file of ``mode`` is when it is not a regular file ('a directory', 'a FIFO', ...)."""
-    kinds = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a device"),
-             (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket"))  # fmt: skip
-    if stat.S_ISREG(mode):
-        return None
-    return next((name for test, name in kinds if test(mode)), "a special file")
-
-
-def _too_large() -> str:
-    return f"it is larger than {MAX_PROGRAM_BYTES // 1024} KiB, the most a program may be"
 
 
 def _not_a_program(data: Any, positions: SourceMap) -> ProgramError:

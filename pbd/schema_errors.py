@@ -155,6 +155,8 @@ def _one(err: dict, data: Any, positions: SourceMap, document: Document) -> Loca
         return at(path, f"{name} must not be empty", value=value)
     if kind == "string_pattern_mismatch" and path[-1] == "id":
         return at(path, "a step id may contain only letters, digits, '-', '_' and '.'", value=value)
+    if kind == "finite_number":
+        return at(path, f"{name} should be a finite number (not NaN or infinity)", value=value)
     if kind in _TYPE_ERRORS and len(path) == 2 and path[0] == "steps" and document.steps:
         return at(path, "a step must be a mapping with 'id' and 'action'", value=value)
     if kind in _TYPE_ERRORS:
@@ -237,7 +239,7 @@ def describe(annotation: Any) -> str:
         return repr(values[0]) if len(values) == 1 else "one of " + ", ".join(map(repr, values))
     if origin is tuple:
         args = get_args(annotation)
-        item = _PLURAL.get(args[0], "items") if args else "items"
+        item = _PLURAL.get(_unwrap(args[0]), "items") if args else "items"
         return f"a list of {item}" if _variadic(args) else f"a list of {len(args)} {item}"
     if _is_tagged(annotation):
         return "a step (a mapping with id and action)"

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Callable, Literal
+from typing import Annotated, Callable, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -21,6 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from pbd.errors import SceneError
 from pbd.schema_errors import Document, first_error, translate
 from pbd.source_map import SourceMap, is_empty, read_yaml
+from pbd.user_files import Unreadable, read_user_text
 from sim import catalog
 from sim.ground_truth import ObjectPose, ground_truth_pose, scene_summary
 from sim.objects import OBJECTS
@@ -32,20 +33,31 @@ __all__ = [
 ]
 
 
+MAX_SCENE_BYTES = 256 * 1024
+"""Largest scene file read (a bundled scene is under 2 KiB)."""
+
+SizeM = Annotated[float, Field(gt=0, le=5)]
+"""A length of a table or an object: more than 0, at most 5 m."""
+PlaceM = Annotated[float, Field(ge=-3, le=3)]
+"""A coordinate on the floor plan, in the robot base frame: within 3 m of the robot."""
+Unit = Annotated[float, Field(ge=0, le=1)]
+"""A colour channel, 0 to 1."""
+
+
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True)
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, allow_inf_nan=False)
 
 
 class TableSpec(_Model):
     """The table in front of the robot."""
 
-    size_m: tuple[float, float] = (0.6, 1.0)
+    size_m: tuple[SizeM, SizeM] = (0.6, 1.0)
     """Top depth along x (away from the robot) and width along y, in metres."""
     height_m: float = Field(0.73, gt=0.3, lt=1.2)
     """Height of the top surface above the floor."""
-    centre_m: tuple[float, float] = (0.75, 0.0)
+    centre_m: tuple[PlaceM, PlaceM] = (0.75, 0.0)
     """(x, y) of the top's centre in the robot base frame; the robot faces +x."""
-    rgba: tuple[float, float, float, float] = (0.55, 0.42, 0.3, 1.0)
+    rgba: tuple[Unit, Unit, Unit, Unit] = (0.55, 0.42, 0.3, 1.0)
     """Colour of the top, each channel 0 to 1."""
 
     @property
@@ -61,13 +73,13 @@ class ObjectSpec(_Model):
     kind: str
     """Catalog kind (box, block, carton, can, bottle, mug, duck, lego, tray) or a benchmark object of
     :mod:`sim.objects` (coffee-mug, hammer, ...)."""
-    position_m: tuple[float, float]
+    position_m: tuple[PlaceM, PlaceM]
     """(x, y) of the bottom centre in the robot base frame; the object rests on the table top."""
     yaw_deg: float = 0.0
     """Turn about the vertical axis, in degrees."""
-    rgba: tuple[float, ...] | None = None
+    rgba: tuple[Unit, ...] | None = None
     """Colour as [r, g, b] or [r, g, b, a], each 0 to 1; default: the catalog's."""
-    size_m: tuple[float, ...] | None = None
+    size_m: tuple[SizeM, ...] | None = None
     """Boxes: [x, y, z]; cylinders: [radius, height]; default: the catalog's."""
     mass_kg: float | None = Field(None, gt=0)
     """Mass; default: the catalog's."""
@@ -98,29 +110,29 @@ def object_kind_names() -> list[str]:
 class Zone(_Model):
     """A disc on the table kept free of distractors (for example where things are placed)."""
 
-    centre_m: tuple[float, float]
+    centre_m: tuple[PlaceM, PlaceM]
     """(x, y) in the robot base frame."""
-    radius_m: float = Field(gt=0)
+    radius_m: float = Field(gt=0, le=3)
 
 
 class Perturbation(_Model):
     """How :func:`perturb` changes the scene for a seed."""
 
-    position_jitter_m: float = Field(0.04, ge=0)
+    position_jitter_m: float = Field(0.04, ge=0, le=1)
     """Each perturbable object moves by up to this much in x and in y (uniform)."""
-    yaw_jitter_deg: float = Field(30.0, ge=0)
+    yaw_jitter_deg: float = Field(30.0, ge=0, le=360)
     """Each perturbable object turns by up to this much either way (uniform)."""
-    distractors: tuple[int, int] = (1, 3)
+    distractors: tuple[Annotated[int, Field(ge=0, le=20)], Annotated[int, Field(ge=0, le=20)]] = (1, 3)
     """Fewest and most distractor objects added."""
     distractor_kinds: list[str] = ["block", "can", "lego", "duck", "carton"]
     """Catalog kinds distractors are drawn from."""
-    clearance_m: float = Field(0.03, ge=0)
+    clearance_m: float = Field(0.03, ge=0, le=1)
     """Smallest gap between the footprint circles of any two objects."""
-    region_x_m: tuple[float, float] = (0.5, 0.9)
+    region_x_m: tuple[PlaceM, PlaceM] = (0.5, 0.9)
     """x range (base frame) where distractors may stand."""
-    region_y_m: tuple[float, float] = (-0.35, 0.35)
+    region_y_m: tuple[PlaceM, PlaceM] = (-0.35, 0.35)
     """y range (base frame) where distractors may stand."""
-    max_reach_m: float = Field(0.9, gt=0)
+    max_reach_m: float = Field(0.9, gt=0, le=3)
     """Distractors stand within this horizontal distance of the robot's base axis."""
     keep_clear: list[Zone] = []
     """Discs kept free of distractors."""
@@ -200,7 +212,12 @@ def load_scene(name_or_path: "str | Path") -> Scene:
             raise SceneError(text_name, "no such scene", choices=scene_names())
     elif not path.exists():
         raise SceneError(text_name, "scene file not found")
-    data, positions, problems = read_yaml(path.read_text(), text_name)
+    try:
+        text = read_user_text(str(path), MAX_SCENE_BYTES, "a scene")
+    except Unreadable as exc:
+        raise SceneError(text_name, f"cannot read the scene: {exc.detail}", line=exc.line, column=exc.column) \
+            from exc.__cause__
+    data, positions, problems = read_yaml(text, text_name)
     if problems:
         raise first_error([err.relocated(SceneError) for _, err in problems])
     return parse_scene(None if is_empty(data) else data, text_name, positions)
@@ -238,6 +255,20 @@ def _check(scene: Scene, positions: SourceMap) -> None:
             obj.resolved_kind()
         except SceneError as exc:
             raise error(("objects", i), f"object {obj.name!r}: {exc.problem}") from exc
+    table = scene.table
+    (cx, cy), (depth, width) = table.centre_m, table.size_m
+    for i, obj in enumerate(scene.objects):
+        x, y = obj.position_m
+        if abs(x - cx) > depth / 2 or abs(y - cy) > width / 2:
+            raise error(("objects", i, "position_m"),
+                        f"object {obj.name!r} at ({x:g}, {y:g}) m is off the table (x {cx - depth / 2:g} to "
+                        f"{cx + depth / 2:g} m, y {cy - width / 2:g} to {cy + width / 2:g} m)", value=list(obj.position_m))
+    pert = scene.perturbation
+    for name in ("distractors", "region_x_m", "region_y_m"):
+        low, high = getattr(pert, name)
+        if low > high:
+            raise error(("perturbation", name), f"perturbation: {name} should be [low, high] with low <= high",
+                        value=[low, high])
     for i, kind in enumerate(scene.perturbation.distractor_kinds):
         if kind not in object_kind_names():
             raise error(("perturbation", "distractor_kinds", i), f"perturbation: unknown distractor kind {kind!r}",

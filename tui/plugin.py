@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pbd import hookimpl
+from pbd import cli_types, hookimpl
 
 
 @hookimpl
@@ -24,7 +24,7 @@ def pbd_add_commands(commands: "argparse._SubParsersAction", bench: "argparse._S
         "--programs", type=Path, default=Path("programs"), metavar="DIR", help="the program library (default: programs/)"
     )
     parser.add_argument("--runs", type=Path, default=Path("runs"), metavar="DIR", help="where run records go (default: runs/)")
-    parser.add_argument("--seed", type=int, default=None, metavar="N",
+    parser.add_argument("--seed", type=cli_types.seed, default=None, metavar="N",
                         help="change the scene by this seed (objects moved, distractors added) for demonstrations "
                              "and as the Run screen's default (default: the scene as written, as `pbd run` does)")
     parser.add_argument("--scene", metavar="SCENE", help="scene for new demonstrations (default: the backend's)")

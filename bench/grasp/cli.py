@@ -16,6 +16,7 @@ from bench.grasp import bench as grasp_bench
 from bench.grasp.bench import BenchConfig, BenchError, quick
 from bench.grasp.trial import RigSettings
 from bench.options import add_image_option
+from pbd import cli_types
 from pbd.progress import phase_bars
 
 
@@ -25,14 +26,14 @@ def add_parser(bench):
                                      "look and candidates; pairwise trained first by a scripted demonstrator.")
     p.add_argument("--objects", default="paper", metavar="FILE",
                    help="object set: a bundled name (paper, quick) or a YAML file (default: paper)")
-    p.add_argument("--poses", type=int, default=16, help="poses per object (default: 16)")
+    p.add_argument("--poses", type=cli_types.positive, default=16, help="poses per object (default: 16)")
     p.add_argument("--rankers", default="random,agile,pointwise,pairwise",
                    help="comma-separated rankers; those not installed are skipped and reported")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
+    p.add_argument("--jobs", type=cli_types.positive, default=1, help="worker processes (default: 1)")
     p.add_argument("--quick", action="store_true", help="smoke run: the quick set, 2 poses, 2 selections per object")
     p.add_argument("--out", type=Path, default=Path("runs/bench-grasp"), metavar="DIR",
                    help="results folder; a rerun resumes what is there (default: runs/bench-grasp)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=cli_types.seed, default=0)
     p.add_argument("--selections", type=int, default=4, help="demonstrator selections per trained object (default: 4)")
     p.add_argument("--segmenter", default="oracle", help="segmenter for the look (default: oracle)")
     p.add_argument("--sampler", default="antipodal", help="grasp sampler (default: antipodal)")

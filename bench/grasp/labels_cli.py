@@ -16,6 +16,7 @@ from rich.table import Table
 from bench.grasp import labels as grasp_labels
 from bench.grasp.labels import LabelConfig
 from bench.options import add_image_option
+from pbd import cli_types
 from pbd.cli_groups import CommandGroup
 from pbd.progress import phase_bars
 
@@ -29,7 +30,7 @@ def add_parser(ranker: CommandGroup) -> None:
     p.add_argument("--objects", nargs="+", default=[], metavar="NAME",
                    help="benchmark objects, or one object set (its trained members); default: the trained "
                         "objects of the paper set")
-    p.add_argument("--poses", type=int, default=4, help="labelling poses per object (default: 4)")
+    p.add_argument("--poses", type=cli_types.positive, default=4, help="labelling poses per object (default: 4)")
     p.add_argument("--per-look", type=int, default=12, dest="per_look",
                    help="reachable sampler candidates executed per look (default: 12)")
     p.add_argument("--perturbed", type=int, default=12,
@@ -39,8 +40,8 @@ def add_parser(ranker: CommandGroup) -> None:
                    help="label file (default: WORKSPACE/grasp_labels.sqlite)")
     p.add_argument("--workspace", type=Path, default=None, metavar="DIR",
                    help="workspace folder (default: $PBD_WORKSPACE or ./workspace)")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes, each with its own world (default: 1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--jobs", type=cli_types.positive, default=1, help="worker processes, each with its own world (default: 1)")
+    p.add_argument("--seed", type=cli_types.seed, default=0)
     add_image_option(p)
     p.set_defaults(func=main)
 

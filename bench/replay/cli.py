@@ -19,6 +19,7 @@ from bench.replay.bench import (
     parse_level,
     quick,
 )
+from pbd import cli_types
 from pbd.progress import phase_bars
 
 
@@ -32,15 +33,15 @@ def add_parser(bench):
         epilog=f"levels: {levels}; or D_M:TURN_DEG[:APART[:TOUCHING]]")
     p.add_argument("--programs", nargs="+", default=list(DEFAULT_PROGRAMS), metavar="FILE",
                    help=f"programs to demonstrate and replay (default: {' '.join(DEFAULT_PROGRAMS)})")
-    p.add_argument("--trials", type=int, default=20, help="perturbed scenes per program and level (default: 20)")
+    p.add_argument("--trials", type=cli_types.positive, default=20, help="perturbed scenes per program and level (default: 20)")
     p.add_argument("--strategies", default="ranked,demonstrated", help="comma-separated (default: ranked,demonstrated)")
     p.add_argument("--levels", default=",".join(DEFAULT_LEVELS),
                    help=f"comma-separated perturbation levels (default: {','.join(DEFAULT_LEVELS)})")
     p.add_argument("--noise", action="store_true", help="structured-light depth noise on the head camera")
     p.add_argument("--segmenter", default=None, help="segmenter for the replays (default: each program's)")
     p.add_argument("--ranker", default=None, help="ranker for demonstration and replays (default: each program's)")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
-    p.add_argument("--seed", type=int, default=0, help="base seed of the scenes and the noise (default: 0)")
+    p.add_argument("--jobs", type=cli_types.positive, default=1, help="worker processes (default: 1)")
+    p.add_argument("--seed", type=cli_types.seed, default=0, help="base seed of the scenes and the noise (default: 0)")
     p.add_argument("--quick", action="store_true", help="CI smoke: the first program, 1 scene, levels none and medium")
     p.add_argument("--out", type=Path, default=Path("runs/bench-replay"), metavar="DIR",
                    help="results folder; a rerun resumes what is there (default: runs/bench-replay)")

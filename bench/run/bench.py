@@ -11,10 +11,11 @@ from pathlib import Path
 
 from rich.console import Console
 
+from bench.report import machine_line, markdown_table
+from pbd import cli_types
 from pbd.atomic import atomic_write_text
 from pbd.cli_run import add_run_options, run_once
 from pbd.progress import phase_bars
-from bench.report import machine_line, markdown_table
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -22,7 +23,7 @@ console = Console(highlight=False, soft_wrap=True)
 def add_parser(bench: argparse._SubParsersAction) -> None:
     p = bench.add_parser("run", help="run a program on many seeds: success rate and step timings")
     p.add_argument("program", type=Path, nargs="?", default=Path("programs/pick-and-place.yaml"))
-    p.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
+    p.add_argument("--seeds", type=cli_types.positive, default=10, help="seeds 0..N-1 (default 10)")
     p.add_argument("--quick", action="store_true", help="two seeds, for CI smoke")
     p.add_argument("--out", type=Path, default=Path("runs/bench-run"), help="where the tables go")
     add_run_options(p)

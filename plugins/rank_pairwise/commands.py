@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from pbd import cli_types
 from pbd.cli_groups import CommandGroup
 from pbd.errors import ModelError, PluginNotFound
 from pbd.plugin_types import TrainableRanker
@@ -27,7 +28,7 @@ def add_commands(ranker: CommandGroup) -> None:
     p.add_argument("--workspace", type=Path, default=None, metavar="DIR",
                    help="workspace folder (default: $PBD_WORKSPACE or ./workspace)")
     p.add_argument("--folds", type=int, default=5, help="cross-validation folds, grouped by selection (0: skip)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=cli_types.seed, default=0)
     p.set_defaults(func=train_command)
 
     p = ranker.add_parser("stats", help="how many selections, objects and rows the preference store holds")

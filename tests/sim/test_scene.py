@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import math
 
 import numpy as np
@@ -11,7 +13,7 @@ from pydantic import ValidationError
 
 from pbd.errors import SceneError
 from sim import catalog
-from sim.scene import build_scene, ground_truth_pose, load_scene, parse_scene, perturb, scene_names, scene_summary
+from sim.scene import MAX_SCENE_BYTES, build_scene, ground_truth_pose, load_scene, parse_scene, perturb, scene_names, scene_summary
 from sim.world import SimWorld
 
 pytestmark = pytest.mark.sim
@@ -137,6 +139,24 @@ BAD_SCENE_FILES = [
     ("a YAML syntax error",
      SCENE_HEAD + "  - {name: a, kind: box\n",
      ["bad.yaml:5:1", "YAML syntax error"]),
+    ("a NaN position",
+     SCENE_HEAD + "  - {name: a, kind: box, position_m: [.nan, 0.0]}\n",
+     ["bad.yaml:4:39", "'objects[0].position_m[0]' should be a finite number", "(got nan)"]),
+    ("an infinite yaw",
+     SCENE_HEAD + "  - {name: a, kind: box, position_m: [0.6, 0.0], yaw_deg: .inf}\n",
+     ["bad.yaml:4:59", "'objects[0].yaw_deg' should be a finite number"]),
+    ("a negative table size",
+     "version: 1\nname: t\ntable:\n  size_m: [-0.6, 1.0]\n",
+     ["bad.yaml:4:12", "'table.size_m[0]' should be greater than 0"]),
+    ("an object off the table",
+     SCENE_HEAD + "  - {name: a, kind: box, position_m: [1.6, 0.9]}\n",
+     ["bad.yaml:4:38", "object 'a' at (1.6, 0.9) m is off the table (x 0.45 to 1.05 m, y -0.5 to 0.5 m)"]),
+    ("a colour channel above 1",
+     SCENE_HEAD + "  - {name: a, kind: box, position_m: [0.6, 0.0], rgba: [2, 0, 0]}\n",
+     ["bad.yaml:4:57", "'objects[0].rgba[0]' should be at most 1"]),
+    ("a perturbation region upside down",
+     "version: 1\nname: t\nperturbation:\n  region_x_m: [0.9, 0.5]\n",
+     ["bad.yaml:4:15", "region_x_m should be [low, high]"]),
 ]
 
 
@@ -158,3 +178,16 @@ def test_a_scene_file_error_keeps_pydantics_error_as_its_cause(tmp_path):
         load_scene(path)
     assert isinstance(info.value.__cause__, ValidationError), "the pydantic error is kept as __cause__"
     assert info.value.line == 4 and info.value.more == 1, "the misspelling first, the other problem counted"
+
+
+@pytest.mark.parametrize("make, expected", [
+    (lambda d: d, "is a directory, not a regular file"),                                      # --scene DIR
+    (lambda d: (os.mkfifo(d / "fifo.yaml"), d / "fifo.yaml")[1], "a FIFO (named pipe), not a regular file"),
+    (lambda d: ((d / "latin.yaml").write_bytes("name: caf\xe9\n".encode("latin-1")), d / "latin.yaml")[1],
+     "not UTF-8 text (byte 0xe9)"),
+    (lambda d: ((d / "big.yaml").write_text("#" * (MAX_SCENE_BYTES + 1)), d / "big.yaml")[1], "larger than 256 KiB"),
+], ids=["a directory", "a FIFO", "Latin-1 text", "too large"])
+def test_files_that_are_not_scenes_are_refused_without_reading_them(tmp_path, make, expected):
+    with pytest.raises(SceneError) as info:
+        load_scene(make(tmp_path))
+    assert expected in str(info.value), f"expected {expected!r} in {str(info.value)!r}"
