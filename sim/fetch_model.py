@@ -13,11 +13,13 @@ from __future__ import annotations
 import copy
 import hashlib
 import os
+import tempfile
 import xml.etree.ElementTree as ET
 from importlib import resources
 from pathlib import Path
 
 from pbd.atomic import atomic_write_text
+from pbd.errors import RobotError
 
 ARM_JOINTS: tuple[str, ...] = (
     "shoulder_pan_joint",
@@ -76,13 +78,22 @@ def fetch_urdf_path() -> Path:
     digest.update(str(pkg.resolve()).encode())
     for src in sources:
         digest.update(src.read_bytes())
-    out = cache_dir() / f"fetch-{digest.hexdigest()[:16]}.urdf"
-    if out.exists():
-        return out
+    name = f"fetch-{digest.hexdigest()[:16]}.urdf"
+    folders = [cache_dir(), Path(tempfile.gettempdir()) / f"pbd-cache-{os.getuid() if hasattr(os, 'getuid') else 0}"]
+    for folder in folders:
+        if (folder / name).is_file():
+            return folder / name
     text = build_urdf(sources[0].read_text(), sources[1].read_text(), pkg)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out, text)
-    return out
+    problems = []
+    for folder in folders:  # an unwritable cache folder falls back to the temporary folder
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(folder / name, text)
+            return folder / name
+        except OSError as exc:
+            problems.append(f"{folder}: {exc.strerror or exc}")
+    raise RobotError(f"cannot write the Fetch model cache ({'; '.join(problems)}); "
+                     "set PBD_CACHE_DIR to a writable folder")
 
 
 def build_urdf(arm_urdf: str, camera_urdf: str, pkg: Path) -> str:

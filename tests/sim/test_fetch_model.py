@@ -10,6 +10,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
+from pbd.errors import RobotError
 from sim import fetch_model as fm
 
 pytestmark = pytest.mark.sim
@@ -79,3 +80,21 @@ def test_gripper_link_between_finger_pads(loaded):
     assert hi_l[1] < grip[1] < lo_r[1], "gripper_link lies between the pads"
     for lo, hi in ((lo_r, hi_r), (lo_l, hi_l)):
         assert lo[0] < grip[0] < hi[0] and lo[2] < grip[2] < hi[2], "gripper_link is level with the pads"
+
+
+def test_an_unwritable_cache_folder_falls_back_to_the_temporary_folder(tmp_path, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("PBD_CACHE_DIR", str(blocker / "cache"))
+    monkeypatch.setattr(fm.tempfile, "gettempdir", lambda: str(tmp_path / "tmp"))
+    path = fm.fetch_urdf_path()
+    assert path.is_file() and path.parent == tmp_path / "tmp" / path.parent.name, f"expected the fallback, got {path}"
+
+
+def test_no_writable_cache_folder_is_a_robot_error(tmp_path, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("PBD_CACHE_DIR", str(blocker / "cache"))
+    monkeypatch.setattr(fm.tempfile, "gettempdir", lambda: str(blocker / "tmp"))
+    with pytest.raises(RobotError, match="set PBD_CACHE_DIR to a writable folder"):
+        fm.fetch_urdf_path()
