@@ -152,4 +152,9 @@ def checked_ranking(value: Any, n_candidates: int) -> Ranking:
                            (n_candidates,), "scores")
     if not isinstance(value.warnings, (list, tuple)) or not all(isinstance(w, str) for w in value.warnings):
         raise ContractViolation("warnings that are not a list of strings")
-    return Ranking(order=order, scores=scores, warnings=list(value.warnings))
+    trained_on = getattr(value, "trained_on", None)
+    if trained_on is not None and (isinstance(trained_on, bool) or not isinstance(trained_on, Integral)
+                                   or trained_on < 0):
+        raise ContractViolation(f"trained_on {trained_on!r}; expected a count of selections or None")
+    return Ranking(order=order, scores=scores, warnings=list(value.warnings),
+                   trained_on=None if trained_on is None else int(trained_on))

@@ -69,6 +69,9 @@ class Ranking:
     scores: np.ndarray
     warnings: list[str] = field(default_factory=list)
     """Things the user must see, e.g. 'no model yet, fell back to pointwise'."""
+    trained_on: int | None = None
+    """How many grasp selections a learned ranker's model was fitted on (None: no learned model), so a
+    run can say "ranked 2nd by pairwise (trained on 12 of your choices)"."""
 
 
 @runtime_checkable

@@ -109,14 +109,17 @@ class SelectGraspStep(_Step):
     action: Literal["select-grasp"]
     grasps: str
     """Id of the ``generate-grasps`` step whose candidates to choose from."""
-    strategy: Literal["ranked", "demonstrated"] = "ranked"
+    strategy: Literal["ranked", "preferred", "demonstrated"] = "ranked"
     """'ranked': take the ranker's best on the current scene, falling back to the next on failure.
-    'demonstrated': replay the recorded grasp in the object's newly estimated frame (PbD+A)."""
+    'preferred' (what the TUI records): the recorded grasp, carried into the object's newly estimated
+    frame, first when the arm can reach it, then the ranker's candidates as for 'ranked'.
+    'demonstrated': only the recorded grasp in the object's newly estimated frame, no fallback (PbD+A)."""
     max_attempts: int = Field(default=3, ge=1, le=20)
     """How many ranked candidates to execute before the step fails (unreachable ones, and ones with no
     motion plan, are skipped without costing an attempt)."""
     demonstrated: DemonstratedGrasp | None = None
-    """The grasp chosen at demonstration time (recorded by the TUI); needed by strategy 'demonstrated'."""
+    """The grasp chosen at demonstration time (recorded by the TUI); needed by strategy 'demonstrated',
+    tried first by 'preferred'."""
 
 
 class PlaceStep(_Step):

@@ -34,6 +34,8 @@ class GraspSet:
     warnings: list[str] = field(default_factory=list)
     step: GenerateGraspsStep | None = None
     """The generate-grasps step that produced the set (perceiving again after a failed grasp runs it again)."""
+    trained_on: int | None = None
+    """How many selections the ranker's model was fitted on (:attr:`pbd.plugin_types.Ranking.trained_on`)."""
 
 
 @dataclass

@@ -8,7 +8,12 @@
   preference), or the chooser's pick: that one grasp;
 - otherwise the ranked candidates in order with fallback: candidates the arm cannot reach, or whose
   following place it cannot reach, are skipped; a failed attempt makes the robot safe and perceives
-  again (running the generate-grasps step again) before the next, up to ``max_attempts``.
+  again (running the generate-grasps step again) before the next, up to ``max_attempts``. Strategy
+  ``preferred`` puts the recorded grasp, carried into the object's new frame, before the ranked
+  candidates when it is feasible (tried once; the reason it was not used goes into the summary).
+
+The summary says where the executed grasp came from: "your demonstrated grasp", or "candidate k of n:
+ranked k-th by RANKER (trained on N of your choices)" (N from :attr:`pbd.plugin_types.Ranking.trained_on`).
 
 A grasp the ranker chose may later be put back by a place that finds no route for it
 (:meth:`Grasping.put_back`); the step then chooses again, skipping it (:meth:`Grasping.grasp_again`).
@@ -41,6 +46,10 @@ GraspChooser = Callable[[GraspSet], int | None]
 
 _HALF_TURN = np.diag([1.0, -1.0, -1.0])
 """Half a turn about the approach axis: the same grasp for a parallel gripper."""
+
+DEMONSTRATED_RANK = -1
+"""The ``rank`` of the demonstrated grasp when strategy ``preferred`` tries it before the ranked list
+(in a record's details and attempts: -1, not a candidate index)."""
 
 
 class Grasping:
@@ -90,8 +99,9 @@ class Grasping:
             warnings = [f"{ranker_name}: {w}" for w in ranking.warnings]
             ranked = [RankedGrasp(grasps[i], context.metrics[i], float(ranking.scores[i]), rank)
                       for rank, i in enumerate(ranking.order)]
+        trained_on = ranking.trained_on if grasps else None
         return GraspSet(step.id, segment, step.object, distance, ranked, context, sampler_name, ranker_name,
-                        warnings, step)
+                        warnings, step, trained_on=trained_on)
 
     def refresh(self, grasp_step: GenerateGraspsStep) -> GraspSet:
         """Look, segment and generate again (after a failed grasp may have moved the object)."""
@@ -161,16 +171,34 @@ class Grasping:
             self.rt.state.chosen[step.id] = ranked
         return outcome
 
+    def _carried_demonstration(self, step: SelectGraspStep, grasp_set: GraspSet) -> tuple[RankedGrasp | None, str]:
+        """Strategy ``preferred``: the recorded grasp carried into the object's new frame when it is
+        feasible (:meth:`_feasible`), else None and why it is not used."""
+        if step.demonstrated is None:
+            return None, "was not recorded"
+        grasp = demonstrated_to_grasp(step.demonstrated, grasp_set.segment.points_m, self.rt.state.up)
+        why_not = self._feasible(step, grasp_set, grasp)
+        if why_not:
+            return None, f"was not used ({why_not})"
+        m = metrics.grasp_metrics([grasp], grasp_set.context.env_points_m, grasp_set.segment.points_m)[0]
+        return RankedGrasp(grasp, m, 0.0, DEMONSTRATED_RANK), ""
+
     def _select_ranked(self, step: SelectGraspStep, grasp_set: GraspSet) -> StepResult:
         rt = self.rt
         grasp_step = grasp_set.step
         attempts: list[dict] = []
         tried: list[Grasp] = []
         skipped = 0
+        demonstrated, demonstrated_note = None, ""
+        if step.strategy == "preferred":
+            demonstrated, demonstrated_note = self._carried_demonstration(step, grasp_set)
         while len(attempts) < step.max_attempts:
             rt.check_stop()
             candidate = None
-            for ranked in grasp_set.ranked:
+            if demonstrated is not None:  # tried once, before the ranked candidates
+                candidate, demonstrated = demonstrated, None
+                tried.append(candidate.grasp)
+            for ranked in grasp_set.ranked if candidate is None else []:
                 if any(_same_grasp(ranked.grasp, t) for t in tried):
                     continue
                 why_not = self._feasible(step, grasp_set, ranked.grasp)
@@ -185,20 +213,52 @@ class Grasping:
             outcome = self._execute(step, grasp_set, candidate)
             if outcome.no_plan:  # nothing moved, so it costs no attempt
                 skipped += 1
+                if candidate.rank == DEMONSTRATED_RANK:
+                    demonstrated_note = f"was not used (no motion plan: {outcome.message})"
                 continue
             attempts.append({"rank": candidate.rank, "success": outcome.success, "stage": outcome.stage,
                              "message": outcome.message})
             if outcome.success:
-                summary = (f"grasped object #{grasp_set.segment.id} with candidate {candidate.rank + 1} of "
-                           f"{len(grasp_set.ranked)} (attempt {len(attempts)}, lifted {outcome.lift_m:.2f} m)")
-                return summary, _grasp_details(candidate, outcome, attempts)
-            rt.notify(step.id, f"grasp {candidate.rank + 1} failed at {outcome.stage}: {outcome.message}")
+                summary = (f"grasped object #{grasp_set.segment.id} with {self._provenance(step, grasp_set, candidate)}"
+                           f"{_note(demonstrated_note)} (attempt {len(attempts)}, lifted {outcome.lift_m:.2f} m)")
+                details = _grasp_details(candidate, outcome, attempts)
+                details["choice"] = self._choice_details(step, grasp_set, candidate, demonstrated_note)
+                return summary, details
+            what = _attempt_name(candidate.rank)
+            rt.notify(step.id, f"{what} failed at {outcome.stage}: {outcome.message}")
+            if candidate.rank == DEMONSTRATED_RANK:
+                demonstrated_note = f"failed at {outcome.stage}"
             rt.robot.make_safe()
             if grasp_step is not None and len(attempts) < step.max_attempts:
                 grasp_set = self.refresh(grasp_step)
-        tried_text = "; ".join(f"#{a['rank'] + 1} failed at {a['stage']}" for a in attempts) or "none executed"
+        tried_text = "; ".join(f"{'your demonstrated grasp' if a['rank'] == DEMONSTRATED_RANK else '#%d' % (a['rank'] + 1)}"
+                               f" failed at {a['stage']}" for a in attempts) or "none executed"
+        if demonstrated_note and not any(a["rank"] == DEMONSTRATED_RANK for a in attempts):
+            tried_text += f"; your demonstrated grasp {demonstrated_note}"
         raise StepFailed(step.id, step.action, f"no grasp succeeded ({tried_text}; {skipped} candidates "
                          f"unreachable or unplaceable of {len(grasp_set.ranked)})")
+
+    def _provenance(self, step: SelectGraspStep, grasp_set: GraspSet, candidate: RankedGrasp) -> str:
+        """Where the executed grasp came from, for the summary."""
+        if candidate.rank == DEMONSTRATED_RANK:
+            return "grasp #1: your demonstrated grasp (carried into the object's new frame)"
+        k = candidate.rank + 1
+        trained = "" if grasp_set.trained_on is None else f" (trained on {grasp_set.trained_on} of your choices)"
+        return f"candidate {k} of {len(grasp_set.ranked)}: ranked {ordinal(k)} by {grasp_set.ranker}{trained}"
+
+    def _choice_details(self, step: SelectGraspStep, grasp_set: GraspSet, candidate: RankedGrasp,
+                        demonstrated_note: str) -> dict[str, Any]:
+        """The record's account of the choice: the strategy, where the grasp came from, the ranker and
+        what its model was trained on, and (``preferred``) why the demonstrated grasp was not used."""
+        out: dict[str, Any] = {
+            "strategy": step.strategy,
+            "source": "demonstrated" if candidate.rank == DEMONSTRATED_RANK else "ranked",
+            "ranker": grasp_set.ranker,
+            "trained_on": grasp_set.trained_on,
+        }
+        if step.strategy == "preferred" and candidate.rank != DEMONSTRATED_RANK:
+            out["demonstrated"] = demonstrated_note
+        return out
 
     def _select_chosen(self, step: SelectGraspStep, grasp_set: GraspSet, choice: int) -> StepResult:
         ranked = grasp_set.ranked[choice]
@@ -303,3 +363,17 @@ def _grasp_details(ranked: RankedGrasp, outcome: GraspOutcome, attempts: list[di
 def _same_grasp(a: Grasp, b: Grasp) -> bool:
     """Whether two grasps are the same pose for retry purposes (1 cm, about 8 degrees)."""
     return bool(np.linalg.norm(a.position_m - b.position_m) < 0.01 and np.trace(a.rotation.T @ b.rotation) > 2.98)
+
+
+def ordinal(k: int) -> str:
+    """1st, 2nd, 3rd, 4th, ..., 11th, 12th, 13th, ..., 21st."""
+    suffix = "th" if 10 <= k % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
+    return f"{k}{suffix}"
+
+
+def _attempt_name(rank: int) -> str:
+    return "your demonstrated grasp" if rank == DEMONSTRATED_RANK else f"grasp {rank + 1}"
+
+
+def _note(demonstrated_note: str) -> str:
+    return f"; your demonstrated grasp {demonstrated_note}" if demonstrated_note else ""
