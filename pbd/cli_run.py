@@ -40,7 +40,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ranker", metavar="NAME", help="grasp-ranker plugin (overrides the program's)")
     p.add_argument("--scene", metavar="SCENE", help="scene name or YAML path (overrides the program's)")
     p.add_argument("--backend", default="sim", metavar="NAME", help="robot backend (default: sim)")
-    p.add_argument("--strategy", choices=("ranked", "demonstrated"),
+    p.add_argument("--strategy", choices=("ranked", "preferred", "demonstrated"),
                    help="select-grasp strategy for every select-grasp step (overrides the program's)")
 
 

@@ -32,7 +32,7 @@ import sqlite3
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import NamedTuple
+from typing import Iterable, NamedTuple
 
 import numpy as np
 
@@ -84,6 +84,11 @@ def workspace_dir(explicit: str | os.PathLike | None = None) -> Path:
     if explicit is not None:
         return Path(explicit)
     return Path(os.environ.get(WORKSPACE_ENV) or "workspace")
+
+
+def utc_now() -> str:
+    """Now as the store writes ``created_at`` (ISO 8601 UTC, microseconds): for ``since`` arguments."""
+    return datetime.now(timezone.utc).isoformat(timespec="microseconds")
 
 
 def store_path(workspace: str | os.PathLike | None = None) -> Path:
@@ -232,7 +237,7 @@ class PreferenceStore:
         metrics = _check_metrics(record.metrics)
         selected = _check_selected(record.selected, len(metrics))
         row = (
-            datetime.now(timezone.utc).isoformat(timespec="microseconds"),
+            utc_now(),
             record.program or "",
             record.step_id or "",
             record.source,
@@ -252,6 +257,24 @@ class PreferenceStore:
             )
             conn.execute("COMMIT")
             return int(cur.lastrowid)
+
+    def delete_selections(self, *, program: str, step_ids: Iterable[str], since: str | None = None,
+                          source: str | None = None) -> int:
+        """Remove the selections made by ``program``'s steps ``step_ids`` (only those stored at or after
+        ``since``, an ISO 8601 UTC time as :attr:`StoredSelection.created_at` writes it, and only those
+        of ``source`` when given), in one transaction; returns how many were removed. An abandoned
+        demonstration takes its choices back out of the training data this way."""
+        ids = sorted(set(step_ids))
+        if not ids:
+            return 0
+        query = (f"DELETE FROM selections WHERE program = ? AND step_id IN ({', '.join('?' * len(ids))})"
+                 + (" AND created_at >= ?" if since is not None else "") + (" AND source = ?" if source is not None else ""))
+        params = [program, *ids] + ([since] if since is not None else []) + ([source] if source is not None else [])
+        with self._connect() as conn:
+            conn.execute("BEGIN IMMEDIATE")
+            removed = conn.execute(query, params).rowcount
+            conn.execute("COMMIT")
+        return int(removed)
 
     def selections(self) -> list[StoredSelection]:
         """Every selection, oldest first."""

@@ -3,8 +3,11 @@
 Every selection (``pbd_grasp_selected``) goes into the workspace's preference store
 (:mod:`pbd.preferences`); ``pbd ranker train`` fits a 50-tree random forest on the pairwise rows the
 selections yield (Algorithm 2) and writes ``models/pairwise.npz``; the ranker orders candidates by
-the forest's votes over all ordered pairs (Algorithm 1). Without a model it ranks by pointwise score and
-says so in ``Ranking.warnings``. Set ``PBD_PAIRWISE_AUTOTRAIN=1`` to retrain after every selection.
+the forest's votes over all ordered pairs (Algorithm 1) and reports how many selections the model was
+fitted on (``Ranking.trained_on``, from the model header). Without a model it ranks by pointwise score and
+says so in ``Ranking.warnings``. Set ``PBD_PAIRWISE_AUTOTRAIN=1`` to retrain after every selection; the
+TUI retrains after every choice a user makes while demonstrating (``tui.services.demonstration``), and
+after an abandoned demonstration's choices are removed (training on a store left empty removes the model).
 
 This module stays import-light (it is loaded with every plugin): scikit-learn and joblib are imported
 only when a model is trained or loaded.

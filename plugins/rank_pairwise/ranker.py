@@ -43,7 +43,8 @@ class PairwiseRanker:
             return Ranking(order, scores, [FALLBACK_WARNING])
         model = self._cache.get(path)
         order, _, scores = vote_ranking(model.classifier, context.object_features, context.metrics)
-        return Ranking(order, scores)
+        trained_on = model.header.get("n_selections")
+        return Ranking(order, scores, trained_on=int(trained_on) if isinstance(trained_on, int) else None)
 
     def train(self, workspace: str | os.PathLike | None = None, progress=None, folds: int = 5, seed: int = 0):
         """Retrain from the store of ``workspace`` (default: this ranker's); returns a TrainingReport."""

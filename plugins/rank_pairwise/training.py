@@ -112,9 +112,12 @@ def train_from_store(store: PreferenceStore, model_path: Path, folds: int = DEFA
     data = store.pairwise_dataset()
     n_selections = len(np.unique(data.selections))
     n_objects = len(set(data.groups.tolist()))
-    if len(data.y) == 0:
+    if len(data.y) == 0:  # a model left from selections since removed would rank by choices no longer held
+        stale = Path(model_path).exists()
+        Path(model_path).unlink(missing_ok=True)
         raise ModelError(str(model_path), f"cannot train: {store.path} holds no selection among two or more "
-                         "candidates yet; demonstrate some grasps first")
+                         "candidates yet; demonstrate some grasps first"
+                         + ("; the model made from the earlier selections was removed" if stale else ""))
     cv = cross_validate(data, folds, seed, progress) if folds >= 2 else None
     progress("fitting the final model", 0, 1)
     # lazy: scikit-learn loads only when a model is trained or used

@@ -58,10 +58,10 @@ def test_strategy_is_chosen_from_a_list(make_app, tmp_path, monkeypatch):
             editor = await open_editor(app, pilot, path, PICK)
             doc = editor.document
             strategy = await form_shows(pilot, editor, "strategy", "ranked")  # unset: the default is shown
-            assert [str(o[0]) for o in strategy._options] == ["ranked (default)", "demonstrated"]
+            assert [str(o[0]) for o in strategy._options] == ["ranked (default)", "preferred", "demonstrated"]
 
-            strategy.focus()  # by keys: Enter opens the list, ↓ moves to 'demonstrated', Enter takes it
-            await pilot.press("enter", "down", "enter")
+            strategy.focus()  # by keys: Enter opens the list, ↓↓ moves to 'demonstrated', Enter takes it
+            await pilot.press("enter", "down", "down", "enter")
             strategy = await form_shows(pilot, editor, "strategy", "demonstrated", replacing=strategy)
             assert doc.steps[PICK]["strategy"] == "demonstrated"
             assert editor.focused is strategy, "still editing the field after the form was rebuilt"
@@ -125,7 +125,7 @@ def test_a_value_the_schema_refuses_is_listed_with_the_message(make_app, tmp_pat
             editor.document.set_step_field(PICK, "strategy", "best")
             editor.query_one("StepForm").load(editor.document, PICK, app.known_plugins())
             strategy = await form_shows(pilot, editor, "strategy", "best")
-            assert [str(o[0]) for o in strategy._options] == ["ranked (default)", "demonstrated", "best"]
+            assert [str(o[0]) for o in strategy._options] == ["ranked (default)", "preferred", "demonstrated", "best"]
             problem = str(editor.query_one("StepForm")._problems["strategy"].render())
             assert "ranked" in problem and "demonstrated" in problem, f"the loader's message lists the choices: {problem}"
             strategy.value = strategy.choice_values.index("demonstrated")

@@ -1,7 +1,9 @@
 """Demonstrate: a live session with the robot. Look, segment, pick an object, choose among its ranked
 grasps, place it; every action is executed at once and appended to the program being recorded. The
 camera view refreshes after every action without recording anything; ctrl+z takes the last recorded
-step out of the program."""
+step out of the program. A demonstration ranks with ``pairwise`` unless the user picks another ranker;
+each grasp choice is stored and retrains it at once, and the choices of steps that end up in no saved
+program (undone, or the screen left without saving) are taken back out of the preference store."""
 
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ from tui.screens.place import PlaceChoice, PlaceScreen
 from tui.screens.prompt import PromptScreen
 from tui.screens.robot_work import RobotWork
 from tui.services import library
-from tui.services.demonstration import Demonstration
+from tui.services.demonstration import DEMONSTRATION_PLUGINS, Demonstration
 from tui.services.robot_thread import RobotSession, scene_names
 from tui.widgets.object_list import ObjectList
 from tui.widgets.plugin_bar import PluginBar, PluginChosen
@@ -70,7 +72,7 @@ class DemonstrateScreen(RobotWork, Screen):
         super().__init__()
         self.program_name = name
         self.scene = scene
-        self.plugins = {**PluginChoice().model_dump(), **(plugins or {})}
+        self.plugins = {**PluginChoice().model_dump(), **DEMONSTRATION_PLUGINS, **(plugins or {})}
         self._explicit_plugins = set(plugins or {})
         self.session: RobotSession | None = None
         self.demo: Demonstration | None = None
@@ -160,7 +162,10 @@ class DemonstrateScreen(RobotWork, Screen):
         """What quitting now would lose (None: nothing)."""
         if self.demo is not None and self.demo.steps and self.demo.steps != self.saved_steps:
             n = len(self.demo.steps)
-            return f"{n} recorded step{'s' if n != 1 else ''} of {self.program_name} (not saved)"
+            choices = self.demo.unsaved_choices(self.saved_steps)
+            taken_back = (f"; {choices} grasp choice{'s are' if choices != 1 else ' is'} taken back out of "
+                          "the ranker's training data") if choices and self.demo.learning.learners() else ""
+            return f"{n} recorded step{'s' if n != 1 else ''} of {self.program_name} (not saved{taken_back})"
         return None
 
     def on_select_changed(self, event: Select.Changed) -> None:
@@ -174,6 +179,12 @@ class DemonstrateScreen(RobotWork, Screen):
         self._start()
 
     def on_unmount(self) -> None:
+        """Leaving (or quitting): the choices of unsaved grasp steps leave the training data; the robot stops."""
+        if self.demo is not None:
+            try:
+                self.demo.abandon(self.saved_steps)
+            except Exception as exc:  # the store or a learner failed: say so, and still stop the robot
+                self.app.report(exc, "take the unsaved grasp choices out of the preference store")
         session = self.session
         if session is not None:
             self.app.robot_thread.submit(session.close)
@@ -261,7 +272,9 @@ class DemonstrateScreen(RobotWork, Screen):
         del self.notes[len(self.demo.steps):]
         self._refresh()
         ids = ", ".join(s.id for s in removed)
-        self.notify(f"Removed {ids} from the program. The robot and the objects stay where they are.",
+        choice = " Its grasp choice is out of the ranker's training data again." if (
+            any(s.action == "select-grasp" for s in removed) and self.demo.learning.learners()) else ""
+        self.notify(f"Removed {ids} from the program. The robot and the objects stay where they are.{choice}",
                     title="undone")
 
     def action_segment(self) -> None:
@@ -318,10 +331,12 @@ class DemonstrateScreen(RobotWork, Screen):
         state = self.demo.state
         for warning in pending.grasp_set.warnings:
             self.notify(warning, severity="warning")
-        screen = GraspSelectionScreen(state.cloud, state.segmentation, pending.grasp_set)
-        self.app.push_screen(screen, self._grasp_chosen)
+        screen = GraspSelectionScreen(state.cloud, state.segmentation, pending.grasp_set, strategy=self.demo.strategy)
+        self.app.push_screen(screen, lambda choice: self._grasp_chosen(choice, screen.strategy))
 
-    def _grasp_chosen(self, choice: int | None) -> None:
+    def _grasp_chosen(self, choice: int | None, strategy: str | None = None) -> None:
+        if strategy is not None:
+            self.demo.strategy = strategy  # kept for the next grasp, also when this one is cancelled
         if choice is None:
             self.demo.cancel_grasps()
             self.notify("No grasp selected; nothing recorded.")
@@ -342,7 +357,9 @@ class DemonstrateScreen(RobotWork, Screen):
     def _grasped(self, summary: str, grasp) -> None:
         self.notes.append("(object landmark recorded)")
         self._show_view()
-        self._record(summary)
+        self._record(f"{summary}; replay: {self.demo.steps[-1].strategy}")
+        for retrained in self.demo.retrained:
+            self.notify(retrained.text(), title="your choice is training data")
 
     # -- placing ----------------------------------------------------------------------------------
     def action_place_cursor(self) -> None:

@@ -1,7 +1,8 @@
 """Grasp Selection: the picked object zoomed in, its ranked candidates drawn as arrows (the shaft along
 the wrist axis, the head at the grasped point), the ranker's best in green, the gripper drawn at the
 highlighted one. The keys or a click on (or near) an arrow highlight a candidate; Enter returns the
-highlighted index; Escape returns None."""
+highlighted index; Escape returns None. The panel also says which strategy the program's replay will use
+for this grasp, and ``t`` switches it (read :attr:`GraspSelectionScreen.strategy` after it closes)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from pbd.cloud import PointCloud
 from pbd.segment import Segmentation
 from pbd.state import GraspSet
 from tui.messages import GraspClicked
+from tui.services.demonstration import DEFAULT_STRATEGY, STRATEGIES
 from tui.widgets.candidate_table import CandidateTable
 from tui.widgets.grasp_view import GraspView
 
@@ -26,18 +28,23 @@ class GraspSelectionScreen(Screen[int | None]):
     GraspSelectionScreen #grasps { width: 3fr; }
     GraspSelectionScreen #about { height: auto; padding: 0 1; border: round $secondary; }
     GraspSelectionScreen #legend { height: auto; padding: 0 1; color: $text-muted; }
+    GraspSelectionScreen #strategy { height: auto; padding: 0 1; border: round $accent; }
     """
     BINDINGS = [
         Binding("enter", "choose", "Select", priority=True, tooltip="Select & execute"),
         Binding("right,n", "move(1)", "Next"),
         Binding("left,p", "move(-1)", "Previous"),
         Binding("b", "best", "Best"),
+        Binding("t", "strategy", "Replay", tooltip="Switch the strategy the replay will use"),
         Binding("escape", "cancel", "Cancel"),
     ]
 
-    def __init__(self, cloud: PointCloud, segmentation: Segmentation | None, grasp_set: GraspSet):
+    def __init__(self, cloud: PointCloud, segmentation: Segmentation | None, grasp_set: GraspSet,
+                 strategy: str = DEFAULT_STRATEGY):
         super().__init__()
         self.cloud, self.segmentation, self.grasp_set = cloud, segmentation, grasp_set
+        self.strategy = strategy
+        """The select-grasp strategy the recorded step gets: how its replay chooses (``t`` switches)."""
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -47,14 +54,34 @@ class GraspSelectionScreen(Screen[int | None]):
             yield view
             with Vertical(id="side"):
                 yield Static(id="about")
+                strategy = Static(id="strategy")
+                strategy.border_title = "on replay (t switches)"
+                yield strategy
                 yield CandidateTable(self.grasp_set, id="candidates")
                 yield Static("green: the ranker's best · white: highlighted · cyan: the gripper · yellow: others\n"
-                             "↑↓ ←→ or a click on an arrow move, b best, Enter select and execute, Escape cancel", id="legend")
+                             "↑↓ ←→ or a click on an arrow move, b best, t replay strategy, Enter select and "
+                             "execute, Escape cancel", id="legend")
         yield Footer(compact=True)
 
     def on_mount(self) -> None:
         self.query_one(CandidateTable).focus()
         self._show(0)
+        self._show_strategy()
+
+    def _show_strategy(self) -> None:
+        ranker = self.grasp_set.ranker
+        meaning = {
+            "preferred": f"your grasp first, carried into the object's new frame, when the arm can reach it; "
+                         f"else {ranker}'s ranking",
+            "demonstrated": "only your grasp, carried into the object's new frame; no fallback",
+            "ranked": f"{ranker}'s ranking on the new scene; your grasp is training data only",
+        }[self.strategy]
+        self.query_one("#strategy", Static).update(f"[b]{self.strategy}[/b]: {meaning}")
+
+    def action_strategy(self) -> None:
+        """The next strategy of :data:`tui.services.demonstration.STRATEGIES`."""
+        self.strategy = STRATEGIES[(STRATEGIES.index(self.strategy) + 1) % len(STRATEGIES)]
+        self._show_strategy()
 
     @property
     def current(self) -> int:

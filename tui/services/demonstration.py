@@ -6,14 +6,17 @@ thread; they raise :class:`pbd.errors.PbdError` for anything the user should be 
 
 Grasping is two calls: :meth:`generate_grasps` proposes ranked candidates (the step is pending), and
 :meth:`select_grasp` executes the user's choice, records the preference (the executor calls the
-``pbd_grasp_selected`` hook) and appends both steps, the select-grasp step carrying the demonstrated
-grasp in the object's frame.
+``pbd_grasp_selected`` hook), retrains the rankers that learn from it (:mod:`tui.services.learning`) and
+appends both steps, the select-grasp step carrying the demonstrated grasp in the object's frame and the
+strategy its replay will use (:data:`DEFAULT_STRATEGY` unless the user chose another). A demonstration
+ranks with ``pairwise`` unless the user picks another ranker (:data:`DEMONSTRATION_PLUGINS`).
 
 The camera view the screen shows is live: after every action :meth:`refresh_view` captures a new
 image without touching the executor's state and without recording a step (a ``look`` step is
 recorded only when the user asks for one, as on replay the next step works on what the last recorded
 look saw). :meth:`undo` takes the last recorded step (a grasp: both of its steps) out of the program;
-the robot and the objects stay where they are.
+the robot and the objects stay where they are. A choice whose step is not in the program (undone, the
+grasp failed, or the demonstration left unsaved: :meth:`abandon`) is removed from the preference store.
 """
 
 from __future__ import annotations
@@ -30,6 +33,18 @@ from pbd.program import GenerateGraspsStep, LookStep, PlaceStep, PluginChoice, P
 from pbd.segment import Segment
 from pbd.state import GraspSet
 from pbd.steps.frame import grasp_in_object_frame
+from tui.services.learning import ChoiceLearning, Retrained
+
+DEMONSTRATION_PLUGINS = {"ranker": "pairwise"}
+"""Plugins a demonstration uses unless the user picks others (the rest: :class:`pbd.program.PluginChoice`'s
+defaults): the user's choices train ``pairwise`` as they are made."""
+
+DEFAULT_STRATEGY = "preferred"
+"""The select-grasp strategy a demonstrated grasp step is recorded with: on replay the chosen grasp,
+carried into the object's new frame, first when feasible, then the ranker's candidates."""
+
+STRATEGIES = ("preferred", "demonstrated", "ranked")
+"""The strategies the Grasp Selection panel offers, in the order its key cycles through them."""
 
 
 @dataclass
@@ -53,6 +68,11 @@ class Demonstration:
         """The camera's latest image (live), or None before the first look."""
         self.view_is_recorded = False
         """Whether :attr:`view` is the image the last recorded look captured (segmentation drawn on it)."""
+        self.strategy = DEFAULT_STRATEGY
+        """The strategy the next select-grasp step is recorded with (the user's last pick)."""
+        self.learning = ChoiceLearning(registry, program_name)
+        self.retrained: list[Retrained] = []
+        """What the last choice's retraining did."""
 
     @property
     def state(self):
@@ -110,7 +130,19 @@ class Demonstration:
         removed = [self.steps.pop()]
         if removed[0].action == "select-grasp" and self.steps and self.steps[-1].action == "generate-grasps":
             removed.insert(0, self.steps.pop())
+        self.learning.forget([s.id for s in removed if s.action == "select-grasp"])
         return removed
+
+    def abandon(self, saved_steps: list) -> int:
+        """The demonstration is left: remove from the preference store the choices of the select-grasp
+        steps that are not in ``saved_steps`` (the steps as last saved); returns how many were removed."""
+        saved = {id(s) for s in saved_steps}
+        return self.learning.forget([s.id for s in self.steps if s.action == "select-grasp" and id(s) not in saved])
+
+    def unsaved_choices(self, saved_steps: list) -> int:
+        """How many recorded grasp choices are in no saved program (what :meth:`abandon` would remove)."""
+        saved = {id(s) for s in saved_steps}
+        return sum(1 for s in self.steps if s.action == "select-grasp" and id(s) not in saved)
 
     def segment(self, segmenter: str | None = None) -> str:
         step = SegmentStep(id=self._id("segment"), action="segment", segmenter=segmenter)
@@ -132,16 +164,27 @@ class Demonstration:
         self.pending = Pending(step, grasp_set)
         return self.pending
 
-    def select_grasp(self, choice: int) -> str:
+    def select_grasp(self, choice: int, strategy: str | None = None) -> str:
+        """Execute candidate ``choice`` and record it, with ``strategy`` for replay (default: the last
+        one chosen, :attr:`strategy`). The choice is stored and the learners retrained; a grasp that
+        fails takes its choice back out of the store."""
         if self.pending is None:
             raise StepFailed("", "select-grasp", "no candidates: generate grasps first")
+        if strategy is not None:
+            self.strategy = strategy
         grasp_step, grasp_set = self.pending.step, self.pending.grasp_set
-        step = SelectGraspStep(id=self._id("pick"), action="select-grasp", grasps=grasp_step.id)
-        summary, _ = self.executor.execute(step, choice=choice)
+        step = SelectGraspStep(id=self._id("pick"), action="select-grasp", grasps=grasp_step.id,
+                               strategy=self.strategy)
+        try:
+            summary, _ = self.executor.execute(step, choice=choice)
+        except PbdError:
+            self.learning.forget([step.id])  # stored before the grasp was tried; the step is not recorded
+            raise
         ranked = grasp_set.ranked[choice]
         step.demonstrated = grasp_in_object_frame(ranked.grasp, grasp_set.segment.points_m, self.state.up)
         self.steps += [grasp_step, step]
         self.pending = None
+        self.retrained = self.learning.retrain()
         return summary
 
     def cancel_grasps(self) -> None:
