@@ -3,9 +3,10 @@
 ``generate-grasps`` samples candidates for the segment a landmark matches and ranks them
 (:func:`pbd.ranking.ranking_context` builds what the ranker sees). ``select-grasp`` executes one:
 
+- ``choice`` (an index into the ranked list, as a demonstrating user picks it; recorded as a
+  preference): that one grasp, whatever the strategy (the strategy is for the replay);
 - strategy ``demonstrated``: the recorded grasp carried into the object's new frame, one attempt;
-- else ``choice`` (an index into the ranked list, as a demonstrating user picks it; recorded as a
-  preference), or the chooser's pick: that one grasp;
+- else the chooser's pick: that one grasp;
 - otherwise the ranked candidates in order with fallback: candidates the arm cannot reach, or whose
   following place it cannot reach, are skipped; a failed attempt makes the robot safe and perceives
   again (running the generate-grasps step again) before the next, up to ``max_attempts``. Strategy
@@ -121,7 +122,7 @@ class Grasping:
         if state.held is not None:
             raise StepFailed(step.id, step.action, "the hand already holds an object; place it first")
         state.regraspable.pop(step.id, None)
-        if step.strategy == "demonstrated":
+        if choice is None and step.strategy == "demonstrated":  # a demonstrating user's choice comes first
             return self._select_demonstrated(step, grasp_set)
         if choice is None and self.chooser is not None:
             choice = self.chooser(grasp_set)

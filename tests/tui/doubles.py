@@ -108,6 +108,8 @@ class FakeRobot:
     gate: threading.Event | None = None
     """When set, ``execute_grasp`` waits for it (and sets ``grasping`` first)."""
     grasping: threading.Event = field(default_factory=threading.Event)
+    executed: list[Grasp] = field(default_factory=list)
+    """Every grasp ``execute_grasp`` was asked for, in order."""
 
     def _act(self, what: str) -> None:
         self.calls.append(what)
@@ -132,6 +134,7 @@ class FakeRobot:
 
     def execute_grasp(self, grasp: Grasp) -> GraspOutcome:
         self._act("grasp")
+        self.executed.append(grasp)
         if self.gate is not None:  # a test holds the grasp until it has pressed stop
             self.grasping.set()
             self.gate.wait(timeout=10)
