@@ -46,7 +46,9 @@ The object zoomed in. Each candidate is an arrow: the shaft runs along the wrist
 the point the fingers close on. **Green** is the ranker's best, **white** the highlighted candidate, with
 the gripper drawn in **cyan**; the others are **yellow**. `↑`/`↓` or `←`/`→` move, as does a click on
 (or within three cells of) an arrow; `b` goes back to the best, `Enter` selects and executes, `Escape` cancels (nothing is recorded). The table lists each
-candidate's score and its five metrics (lower is better).
+candidate's score and its five metrics (lower is better). The "on replay" box says how the saved
+program will choose this grasp when it runs (`preferred`: your grasp first, then the ranker's); `t`
+switches it. Your choice also trains the `pairwise` ranker at once.
 
 ## Adapt (the editor)
 Steps on the left, the highlighted step's fields on the right. `i` insert a step after the highlighted
