@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -23,8 +24,10 @@ from pbd.preferences import (
     object_key,
     pairwise_rows,
     store_path,
+    utc_now,
     workspace_dir,
 )
+
 
 FEATURES = np.array([50.0, 10.0, -5.0, 0.12, 0.09, 0.07])
 # three hand-made candidates; the user picks candidate 1
@@ -258,3 +261,20 @@ def test_a_store_locked_too_long_is_a_store_error(tmp_path, monkeypatch):
         blocker.execute("ROLLBACK")
         blocker.close()
     assert store.stats().selections == 0, "expected no selection stored by the refused add"
+
+
+def test_delete_selections_removes_only_the_named_steps_since_a_time(tmp_path):
+    store = PreferenceStore(tmp_path / "p.sqlite")
+    store.add(replace(record(), step_id="pick-1"))  # an earlier demonstration's choice under the same name
+    since = utc_now()
+    store.add(replace(record(), step_id="pick-1"))
+    store.add(replace(record(), step_id="pick-2"))
+    store.add(replace(record(source="bench"), step_id="pick-2"))
+    store.add(replace(record(), step_id="pick-2", program="other"))
+    removed = store.delete_selections(program="mug-to-tray", step_ids=["pick-1", "pick-2"], since=since, source="user")
+    assert removed == 2, "this demonstration's two user choices"
+    left = [(s.record.program, s.record.step_id, s.record.source) for s in store.selections()]
+    assert left == [("mug-to-tray", "pick-1", "user"), ("mug-to-tray", "pick-2", "bench"), ("other", "pick-2", "user")], (
+        "the earlier choice, another source's and another program's stay")
+    assert store.delete_selections(program="mug-to-tray", step_ids=[]) == 0, "no step ids: nothing removed"
+    assert store.integrity_check() == "ok"

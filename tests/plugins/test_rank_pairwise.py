@@ -324,3 +324,25 @@ def test_the_builtin_learning_rankers_are_trainable_and_learn_from_selections():
     assert isinstance(AgileRanker(), TrainableRanker), "expected agile to be trainable"
     assert not isinstance(AgileRanker(), SelectionLearner), "agile learns from labels, not selections"
     assert not isinstance(_UntrainablePlugin.Ranker(), TrainableRanker)
+
+
+def test_ranking_says_how_many_selections_the_model_was_trained_on(tmp_path):
+    _fill(PreferenceStore.for_workspace(tmp_path), n_selections=12, n_candidates=6)
+    ranker = PairwiseRanker(tmp_path)
+    assert ranker.rank(context(np.random.default_rng(0).random((4, 5)))).trained_on is None, "no model yet"
+    ranker.train(folds=0)
+    ranking = ranker.rank(context(np.random.default_rng(0).random((4, 5))))
+    assert ranking.trained_on == 12, f"expected the header's 12 selections, got {ranking.trained_on}"
+
+
+def test_training_on_an_emptied_store_removes_the_stale_model(tmp_path):
+    store = PreferenceStore.for_workspace(tmp_path)
+    _fill(store, n_selections=3, n_candidates=4)
+    PairwiseRanker(tmp_path).train(folds=0)
+    assert model_path(tmp_path).exists()
+    store.delete_selections(program=store.selections()[0].record.program,
+                            step_ids={s.record.step_id for s in store.selections()})
+    assert store.stats().selections == 0, "the test's selections share one program"
+    with pytest.raises(ModelError, match="the model made from the earlier selections was removed"):
+        PairwiseRanker(tmp_path).train(folds=0)
+    assert not model_path(tmp_path).exists(), "no model fitted on choices that are gone"
