@@ -119,7 +119,7 @@ def test_t_switches_the_strategy_recorded_into_the_step(make_app, learning_regis
             for presses, expected in ((1, "demonstrated"), (1, "ranked"), (1, "preferred"), (1, "demonstrated")):
                 await pilot.press(*["t"] * presses)
                 assert panel.strategy == expected, f"expected {expected} after t"
-                assert str(panel.query_one("#strategy").render()).startswith(expected), "the panel shows it"
+                assert f"on replay (t): {expected}," in str(panel.query_one("#strategy").render()), "the panel shows it"
             await _choose(pilot, app, 0)
             assert demo_screen.demo.steps[-1].strategy == "demonstrated", "the switch is recorded into the step"
             assert demo_screen.demo.strategy == "demonstrated", "and kept for the next grasp"

@@ -28,7 +28,7 @@ class GraspSelectionScreen(Screen[int | None]):
     GraspSelectionScreen #grasps { width: 3fr; }
     GraspSelectionScreen #about { height: auto; padding: 0 1; border: round $secondary; }
     GraspSelectionScreen #legend { height: auto; padding: 0 1; color: $text-muted; }
-    GraspSelectionScreen #strategy { height: auto; padding: 0 1; border: round $accent; }
+    GraspSelectionScreen #strategy { height: auto; padding: 0 1; background: $boost; }
     """
     BINDINGS = [
         Binding("enter", "choose", "Select", priority=True, tooltip="Select & execute"),
@@ -54,13 +54,10 @@ class GraspSelectionScreen(Screen[int | None]):
             yield view
             with Vertical(id="side"):
                 yield Static(id="about")
-                strategy = Static(id="strategy")
-                strategy.border_title = "on replay (t switches)"
-                yield strategy
+                yield Static(id="strategy")
                 yield CandidateTable(self.grasp_set, id="candidates")
                 yield Static("green: the ranker's best · white: highlighted · cyan: the gripper · yellow: others\n"
-                             "↑↓ ←→ or a click on an arrow move, b best, t replay strategy, Enter select and "
-                             "execute, Escape cancel", id="legend")
+                             "↑↓ ←→ or a click on an arrow move, b best, Enter select and execute, Escape cancel", id="legend")
         yield Footer(compact=True)
 
     def on_mount(self) -> None:
@@ -71,12 +68,11 @@ class GraspSelectionScreen(Screen[int | None]):
     def _show_strategy(self) -> None:
         ranker = self.grasp_set.ranker
         meaning = {
-            "preferred": f"your grasp first, carried into the object's new frame, when the arm can reach it; "
-                         f"else {ranker}'s ranking",
-            "demonstrated": "only your grasp, carried into the object's new frame; no fallback",
-            "ranked": f"{ranker}'s ranking on the new scene; your grasp is training data only",
+            "preferred": f"your grasp first when reachable, else {ranker}'s",
+            "demonstrated": "only your grasp, no fallback",
+            "ranked": f"{ranker}'s best; your grasp only trains it",
         }[self.strategy]
-        self.query_one("#strategy", Static).update(f"[b]{self.strategy}[/b]: {meaning}")
+        self.query_one("#strategy", Static).update(f"on replay (t): [b]{self.strategy}[/b], {meaning}")
 
     def action_strategy(self) -> None:
         """The next strategy of :data:`tui.services.demonstration.STRATEGIES`."""
