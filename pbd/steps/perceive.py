@@ -39,7 +39,8 @@ class Perception:
         state.segment_step = step.id
         state.segmenter = name
         descr = [self.describe_segment(s) for s in segmentation.segments]
-        summary = f"{name}: {len(segmentation.segments)} objects" + (": " + "; ".join(descr) if descr else "")
+        n = len(segmentation.segments)
+        summary = f"{name}: {n} object{'' if n == 1 else 's'}" + (": " + "; ".join(descr) if descr else "")
         return summary, {"segmenter": name, "objects": len(segmentation.segments)}
 
     def _segment(self, name: str, cloud) -> Segmentation:
