@@ -77,6 +77,9 @@ class Interpreter:
                     raise RunStopped()
                 self.emit(StepStarted(index, step.id, step.action))
                 summary, details = self.execute_step(step)
+                # inside the try: a stop arriving while observers see the step finish still ends the run cleanly
+                self.emit(StepFinished(index, step.id, step.action, time.perf_counter() - t_step, summary, details,
+                                       time.process_time() - c_step))
             except BaseException as exc:  # whatever ends a step ends the run cleanly: robot safe, record complete
                 error = _as_step_error(exc, step)
                 with interrupts_deferred() as arrived:  # a second Ctrl-C cannot interrupt the safety routine
@@ -88,8 +91,6 @@ class Interpreter:
                 if isinstance(exc, KeyboardInterrupt):
                     raise
                 return finished
-            self.emit(StepFinished(index, step.id, step.action, time.perf_counter() - t_step, summary, details,
-                                   time.process_time() - c_step))
         finished = RunFinished(True, time.perf_counter() - t_run, "")
         self.emit(finished)
         return finished
