@@ -1,4 +1,4 @@
-"""The benchmarks' commands: ``pbd bench run | segment | rank | grasp | replay``, ``pbd ranker label`` and
+"""The benchmarks' commands: ``pbd bench run | segment | rank | grasp | replay | reliability``, ``pbd ranker label`` and
 ``pbd dataset render``, added through ``pbd_add_commands`` (entry point ``bench`` in the ``pbd`` group).
 
 The core may not import ``bench``, so its commands come from this plugin module, registered exactly as a
@@ -15,6 +15,7 @@ from bench import dataset
 from bench.grasp import cli as grasp_cli
 from bench.grasp import labels_cli
 from bench.rank import bench as rank_bench
+from bench.reliability import cli as reliability_cli
 from bench.replay import cli as replay_cli
 from bench.run import bench as run_bench
 from bench.segment import bench as segment_bench
@@ -30,5 +31,6 @@ def pbd_add_commands(commands: argparse._SubParsersAction, bench: argparse._SubP
     rank_bench.add_parser(bench)
     grasp_cli.add_parser(bench)
     replay_cli.add_parser(bench)
+    reliability_cli.add_parser(bench)
     labels_cli.add_parser(ranker)
     dataset.add_parser(commands)

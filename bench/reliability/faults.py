@@ -82,6 +82,7 @@ def fault_cases(quick: bool) -> list[tuple[str, str]]:
 
 def run_faults(work: Path, quick: bool, progress: PhaseProgress = no_progress) -> list[FaultRun]:
     """Every faulty plugin on the bundled program, one ``pbd run`` each."""
+    work.mkdir(parents=True, exist_ok=True)
     site = install(work / "site-faulty", "pbd-bench-faulty", "bench.reliability.faulty_plugins")
     env = probe.child_env(work / "workspace", [site])
     runs = []

@@ -74,6 +74,7 @@ def interrupt_cases(quick: bool) -> list[tuple[str, int]]:
 
 
 def run_interrupts(work: Path, quick: bool, progress: PhaseProgress = no_progress) -> list[Interrupted]:
+    work.mkdir(parents=True, exist_ok=True)
     env = probe.child_env(work / "workspace")
     results = []
     cases = interrupt_cases(quick)
