@@ -14,4 +14,5 @@ fi
 $pbd bench rank --quick
 $pbd bench grasp --quick --out "$out/grasp"
 $pbd bench replay --quick --out "$out/replay"
+$pbd bench reliability --quick --out "$out/reliability"
 echo "benchmark smoke runs passed (outputs in $out)"
