@@ -110,7 +110,7 @@ def csv_rows(results: Results) -> list[dict]:
         rows.append(dict(part="faulty-plugin", category=f.kind, case=f.fault, command="run",
                          exit_code=o.exit_code, outcome="clean" if f.clean else "NOT clean", hung=o.hung,
                          internal_error=o.internal_error, bad_accepted=not f.nonzero_exit, wall_s=round(o.wall_s, 3),
-                         memory_bytes=o.maxrss_bytes, written_outside=0, record_lost=not f.record_complete))
+                         memory_bytes=o.maxrss_bytes, written_outside=0, record_lost=f.record_lost))
     for c in results.import_checks:
         o = c.outcome
         rows.append(dict(part="import-failure", category="plugin fails to import", case=c.command, command=c.command,
@@ -153,7 +153,7 @@ def headline(results: Results) -> list[tuple[str, str, str, str]]:
     accepted = sum(r.bad_accepted for r in cli) + sum(v.case.reject == "validate" and v.outcome == "accepted" for v in vals)
     outside = sum(len(r.written_outside) for r in cli)
     started = [r for r in cli if r.started] + [f for f in faults_] + list(results.interrupted)
-    lost = sum(r.record_lost for r in cli if r.started) + sum(not f.record_complete for f in faults_) \
+    lost = sum(r.record_lost for r in cli if r.started) + sum(f.record_lost for f in faults_) \
         + sum(not i.record_complete for i in results.interrupted)
     clean_faults = sum(f.clean for f in faults_)
     imports_ok = sum(c.works for c in results.import_checks)

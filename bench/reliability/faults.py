@@ -65,6 +65,12 @@ class FaultRun:
         return r is not None and r.get("success") is False and all(s.get("status") != "running" for s in r["steps"])
 
     @property
+    def record_lost(self) -> bool:
+        """No record.json that parses, or one with no outcome or a step left running."""
+        r = self.record
+        return r is None or r.get("success") is None or any(s.get("status") == "running" for s in r["steps"])
+
+    @property
     def made_safe(self) -> bool:
         return self.record is not None and any(SAFE_NOTICE in w for w in self.record.get("warnings", []))
 

@@ -10,12 +10,14 @@ contract (:mod:`pbd.contracts`), each breaking it in one way.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from typing import Any, Callable
 
 import numpy as np
 
 from pbd import hookimpl
+from pbd.contracts import MAX_CANDIDATES
 from pbd.grasp import Grasp
 from pbd.plugin_types import Ranking
 from pbd.plugins import default_registry
@@ -57,7 +59,8 @@ SAMPLER_FAULTS: dict[str, Callable[[list[Grasp]], Any]] = {
     "garbage": lambda g: ["not a grasp", 42],
     "nan-position": lambda g: [Grasp(np.full(3, np.nan), x.rotation) for x in g],
     "not-a-rotation": lambda g: [Grasp(x.position_m, x.rotation * 3) for x in g],
-    "a-tuple": lambda g: tuple(g),
+    "negative-width": lambda g: [dataclasses.replace(x, width_m=-0.01) for x in g],
+    "too-many": lambda g: g * (MAX_CANDIDATES // max(len(g), 1) + 1),
     "raises": _raise(ValueError("bad normals")),
     "sys-exit": lambda g: sys.exit(0),
     "memory-error": _raise(MemoryError()),

@@ -66,6 +66,8 @@ def child_env(workspace: Path, pythonpath: Sequence[str] = ()) -> dict[str, str]
 
 def _limit_memory() -> None:
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT_BYTES, MEMORY_LIMIT_BYTES))
+    # a benchmark started in the background inherits SIGINT ignored; the child must see Ctrl-C as a user's pbd does
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
     os.setsid()  # its own process group: a timeout kills it and anything it started
 
 
