@@ -146,11 +146,13 @@ def headline(results: Results) -> list[tuple[str, str, str, str]]:
     tracebacks = sum(r.outcome.internal_error for r in cli) + sum(v.outcome.startswith("internal error") for v in vals)
     tracebacks += sum(f.outcome.internal_error for f in faults_)
     hangs = sum(r.outcome.hung for r in cli) + sum(v.outcome == "hung" for v in vals) + sum(f.outcome.hung for f in faults_)
-    blowups = sum(r.outcome.memory_blowup for r in cli) + sum(f.outcome.memory_blowup for f in faults_)
+    # a faulty plugin's MemoryError is raised on purpose and named in the message: count its resident size only
+    blowups = sum(r.outcome.memory_blowup for r in cli) + sum(f.outcome.maxrss_bytes > probe.BLOWUP_BYTES for f in faults_)
     slowest = max((v.time_s for v in vals), default=0.0)
     peak = max((v.peak_bytes for v in vals), default=0)
     rss_growth = max((v.maxrss_bytes for v in vals), default=0) - results.baseline_rss_bytes
-    accepted = sum(r.bad_accepted for r in cli) + sum(v.case.reject == "validate" and v.outcome == "accepted" for v in vals)
+    accepted = len({r.case.path for r in cli if r.bad_accepted}
+                   | {v.case.path for v in vals if v.case.reject == "validate" and v.outcome == "accepted"})
     outside = sum(len(r.written_outside) for r in cli)
     started = [r for r in cli if r.started] + [f for f in faults_] + list(results.interrupted)
     lost = sum(r.record_lost for r in cli if r.started) + sum(f.record_lost for f in faults_) \
@@ -177,7 +179,7 @@ def headline(results: Results) -> list[tuple[str, str, str, str]]:
         ("validating process's resident growth over its start-up", f"<= {TARGET_VALIDATION_BYTES / 1024**2:.0f} MiB",
          f"{_mib(rss_growth)} MiB (start-up {_mib(results.baseline_rss_bytes)} MiB)",
          _verdict(rss_growth, TARGET_VALIDATION_BYTES)),
-        ("bad inputs accepted (exit 0 on a file that must be refused)", "0", str(accepted), zero(accepted)),
+        ("bad inputs accepted (files that must be refused and were not, by the CLI or in-process)", "0", str(accepted), zero(accepted)),
         ("files written outside --out", "0", str(outside), zero(outside)),
         ("records lost, of runs that started", "0", f"{lost} of {len(started)}", zero(lost)),
         ("faulty plugins ending cleanly (non-zero exit, plugin and method named, record complete, robot made safe)",

@@ -87,6 +87,19 @@ COUNTING = [
 ]
 
 
+def test_a_file_accepted_twice_counts_once():
+    case = _case(REJECT_VALIDATE)
+    results = _results(cli=[hostile.CliResult(case, "validate", _outcome(0))],
+                       validations=[hostile.Validation(case, "accepted", 0.01, 1, 1)])
+    assert _figure(results, "bad inputs") == "1", "expected one file counted once, by the CLI and in-process"
+
+
+def test_a_plugins_memory_error_is_not_a_blow_up():
+    record = {"success": False, "steps": [], "warnings": ["robot made safe"]}
+    run = FaultRun("ranker", "memory-error", _outcome(1, stdout="rank() raised MemoryError: "), record)
+    assert _figure(_results(faults=[run]), "memory blow-ups") == "0", "expected only resident size to count"
+
+
 @pytest.mark.parametrize("cli,figure,expected", [c[1:] for c in COUNTING], ids=[c[0] for c in COUNTING])
 def test_headline_counts(cli, figure, expected):
     assert _figure(_results(cli=cli), figure) == expected, f"expected {figure!r} to read {expected!r}"
