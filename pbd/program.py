@@ -8,9 +8,19 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, WrapValidator
 
-Vector3 = tuple[float, float, float]
+
+def _no_bool(value, handler):
+    """YAML's true/false would pass as 1.0/0.0 (pydantic's lax floats); a number field refuses them."""
+    if isinstance(value, bool):
+        raise ValueError("should be a number, not true or false")
+    return handler(value)
+
+
+Number = Annotated[float, WrapValidator(_no_bool)]
+"""A float field that refuses booleans (YAML ``true`` is not 1.0 in a program)."""
+Vector3 = tuple[Number, Number, Number]
 PROGRAM_VERSION = 1
 ACTIONS = ("look", "segment", "generate-grasps", "select-grasp", "place", "move-arm", "gripper")
 
@@ -54,7 +64,7 @@ class Landmark(_Model):
     """Mean colour in CIELAB (D65): L in [0, 100], a and b roughly in [-128, 127]."""
     position_m: Vector3 | None = None
     """Rough position (box centre) in the robot base frame; when given, nearer segments match better."""
-    threshold: float | None = Field(default=None, gt=0)
+    threshold: Number | None = Field(default=None, gt=0)
     """Largest match distance accepted for this landmark (default: the matcher's, see
     :mod:`pbd.landmark`)."""
 
@@ -99,7 +109,7 @@ class DemonstratedGrasp(_Model):
 
     position_m: Vector3
     """Grasp point in the object frame."""
-    orientation_xyzw: tuple[float, float, float, float]
+    orientation_xyzw: tuple[Number, Number, Number, Number]
     """gripper_link orientation in the object frame, quaternion (x, y, z, w)."""
 
 
@@ -131,11 +141,11 @@ class PlaceStep(_Step):
     'robot': ``position_m`` is the object's resting point [x, y, z] in the base frame;
     a landmark: the object lands at that object's centre plus ``offset_m``, on top of it when the
     target lies over it, otherwise on the table."""
-    position_m: tuple[float, float] | Vector3 | None = None
+    position_m: tuple[Number, Number] | Vector3 | None = None
     """Target for 'table' and 'robot' (required there)."""
     offset_m: Vector3 = (0.0, 0.0, 0.0)
     """Offset from the landmark object's box centre (x, y) and extra height (z), metres."""
-    yaw_rad: float | None = None
+    yaw_rad: Number | None = None
     """Turn of the hand about the vertical at release; default: keep the grasp's."""
 
 

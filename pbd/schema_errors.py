@@ -164,7 +164,9 @@ def _one(err: dict, data: Any, positions: SourceMap, document: Document) -> Loca
     if kind in _BOUNDS:
         ctx_key, words = _BOUNDS[kind]
         return at(path, f"{name} should be {words} {err.get('ctx', {}).get(ctx_key)}", value=value)
-    msg = err["msg"]
+    msg = err["msg"].removeprefix("Value error, ")
+    if kind == "value_error" and msg.startswith("should be"):
+        return at(path, f"{name} {msg}", value=value)
     return at(path, f"{name}: {msg[:1].lower()}{msg[1:]}", value=value)
 
 

@@ -220,3 +220,16 @@ def test_limits_are_checked_in_a_program_that_also_fails_its_schema():
 )
 def test_name_problem(name, ok):
     assert (name_problem(name) is None) == ok, f"expected {name!r} to be {'accepted' if ok else 'refused'}"
+
+
+@pytest.mark.parametrize("field, text", [
+    ("a landmark dimension", "object: {dimensions_m: [true, 0.1, 0.1], color_lab: [50, 0, 0]}"),
+    ("a threshold", "object: {dimensions_m: [0.1, 0.1, 0.1], color_lab: [50, 0, 0], threshold: false}"),
+])
+def test_true_and_false_are_not_numbers(field, text):
+    # pydantic's lax floats would take YAML true as 1.0
+    program = ("version: 1\nname: b\nsteps:\n  - {id: look, action: look}\n  - {id: seg, action: segment}\n"
+               f"  - {{id: g, action: generate-grasps, {text}}}\n")
+    with pytest.raises(ProgramValidationError) as info:
+        parse_program(program, file="b.yaml")
+    assert "should be a number, not true or false" in str(info.value), f"{field}: got {info.value}"
