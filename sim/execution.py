@@ -206,7 +206,7 @@ def execute_grasp(m: Manipulator, grasp: Grasp) -> GraspOutcome:
 def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
     """Carry, lower, release, retreat, settle; see the module docstring."""
     started, steps0 = time.perf_counter(), m.arm.steps_run
-    world, arm, gripper, kin, planner = m.world, m.arm, m.gripper, m.kinematics, m.arm.planner
+    world, arm, gripper, planner = m.world, m.arm, m.gripper, m.arm.planner
     body = m.held
 
     unjammed = False
