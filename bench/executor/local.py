@@ -31,7 +31,9 @@ def _call(fn: Callable[[Any, Any], Any], task: Any) -> Any:
 
 
 class LocalExecutor:
-    """Trials on this machine: ``workers`` 1 runs them here, more in spawned processes."""
+    """Trials on this machine: ``workers`` 1 runs them here, more in spawned processes. Inside ``with``
+    the worker state (one worker) or the processes (more) stay up between maps, and the next map with an
+    equal :class:`~bench.executor.spec.Worker` reuses them: a run's phases build each world once."""
 
     kind = "local"
 
@@ -39,14 +41,29 @@ class LocalExecutor:
         if workers < 1:
             raise ExecutorError(f"{workers} workers asked for", remedy="--jobs must be at least 1")
         self.workers = workers
+        self.keep_open = False
+        self._worker: Worker | None = None
+        """The setup of the state or processes kept for the next map."""
+        self._state: Any = None
+        self._has_state = False
+        self._processes: ProcessPoolExecutor | None = None
 
     def close(self) -> None:
-        """Nothing to stop: every map's processes end with it."""
+        """End whatever was kept for the next map (the state's ``close``, the processes)."""
+        if self._has_state:
+            state, self._has_state, self._state = self._state, False, None
+            self._worker.finish(state)
+        if self._processes is not None:
+            self._processes.shutdown(wait=True, cancel_futures=True)
+            self._processes = None
+        self._worker = None
 
     def __enter__(self) -> "LocalExecutor":
+        self.keep_open = True
         return self
 
     def __exit__(self, *exc) -> None:
+        self.keep_open = False
         self.close()
 
     def map(self, fn: Callable[[Any, Any], Any], tasks: Sequence[Any], worker: Worker = Worker()) -> Iterator[Any]:
@@ -54,23 +71,37 @@ class LocalExecutor:
         worker). Nothing starts when there are no tasks."""
         if not tasks:
             return
+        if self._worker is not None and not worker.same_as(self._worker):
+            self.close()
+        self._worker = worker
         if self.workers == 1:
-            state = worker.build()
-            try:
-                for task in tasks:
-                    yield fn(state, task)
-            finally:
-                worker.finish(state)
-            return
-        yield from self._pool(fn, list(tasks), worker)
+            yield from self._here(fn, tasks, worker)
+        else:
+            yield from self._pool(fn, list(tasks), worker)
+        if not self.keep_open:
+            self.close()
+
+    def _here(self, fn, tasks: Sequence[Any], worker: Worker) -> Iterator[Any]:
+        if not self._has_state:
+            self._state, self._has_state = worker.build(), True
+        finished = False
+        try:
+            for task in tasks:
+                yield fn(self._state, task)
+            finished = True
+        finally:
+            if not finished:
+                self.close()
 
     def _pool(self, fn, tasks: list, worker: Worker) -> Iterator[Any]:
         todo = list(range(len(tasks)))[::-1]  # a stack: pop() takes the next task in order
         attempts = [0] * len(tasks)
         context = multiprocessing.get_context("spawn")
         while todo:
-            pool = ProcessPoolExecutor(min(self.workers, len(todo)), mp_context=context,
-                                       initializer=_setup, initargs=(worker,))
+            if self._processes is None:  # processes start as trials need them (at most ``workers``)
+                self._processes = ProcessPoolExecutor(self.workers, mp_context=context, initializer=_setup,
+                                                      initargs=(worker,))
+            pool = self._processes
             running: dict[Future, int] = {}
             broken = False
             try:
@@ -92,10 +123,12 @@ class LocalExecutor:
                     if broken:
                         break
             except BaseException:  # a raising trial, Ctrl-C, or the caller stopping early: stop the workers now
+                self._processes = None
                 _stop(pool)
                 raise
-            pool.shutdown(wait=not broken, cancel_futures=True)
             if broken:
+                self._processes = None
+                pool.shutdown(wait=False, cancel_futures=True)
                 todo.extend(running.values())  # in flight when a worker died: run again
                 running.clear()
                 _check_attempts(todo, attempts, tasks)

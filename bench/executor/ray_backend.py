@@ -117,8 +117,11 @@ class RayExecutor:
         self.joined_ray = False
         self._signals: dict = {}
         self.keep_open = False
-        """Inside ``with``: Ray stays up between maps (one start for a run's phases), else each map stops it."""
+        """Inside ``with``: Ray and the actors stay up between maps (one start for a run's phases, each
+        actor's state built once), else each map stops them."""
         self.actors: list = []
+        self._worker: Worker | None = None
+        """The setup of the actors in ``actors`` (a map with an equal one reuses them)."""
 
     # ----- the cluster -----
     def _connect(self):
@@ -149,7 +152,9 @@ class RayExecutor:
         return _REMOTE["actor"].remote(worker)
 
     def map(self, fn: Callable[[Any, Any], Any], tasks: Sequence[Any], worker: Worker = Worker()) -> Iterator[Any]:
-        """``fn(state, task)`` over ``tasks`` on the actors, yielding results as they finish."""
+        """``fn(state, task)`` over ``tasks`` on the actors, yielding results as they finish. Inside ``with``
+        the actors stay up after the map and the next map with an equal ``worker`` reuses them (their state
+        is built once per run, not once per phase); a different ``worker`` replaces them."""
         if not tasks:
             return
         ray = self._connect()
@@ -157,8 +162,13 @@ class RayExecutor:
         todo = deque(range(len(tasks)))
         attempts = [0] * len(tasks)
         running: dict = {}  # ObjectRef -> (actor slot, task index)
-        self.actors = [self._new_actor(ray, worker) for _ in range(min(self.workers, len(tasks)))]
+        if self.actors and not worker.same_as(self._worker):
+            self._retire(ray)
+        self._worker = worker
+        while len(self.actors) < min(self.workers, len(tasks)):
+            self.actors.append(self._new_actor(ray, worker))
         idle = deque(range(len(self.actors)))
+        finished = False
         try:
             while todo or running:
                 while todo and idle:
@@ -185,11 +195,19 @@ class RayExecutor:
                     raise (cause if isinstance(cause, BaseException) else exc) from None
                 idle.append(slot)
                 yield result
-            self._close_actors(ray)
+            finished = True
         finally:
-            self._shutdown(ray)
+            if not finished:  # Ctrl-C, an error, or the caller stopped early: cancel what is in flight
+                self._shutdown(ray)
+            elif not self.keep_open:
+                self._retire(ray)
             if not self.keep_open:
                 self.close()
+
+    def _retire(self, ray) -> None:
+        """A clean end for the actors: each closes its state, then they are removed."""
+        self._close_actors(ray)
+        self._shutdown(ray)
 
     def _close_actors(self, ray) -> None:
         """Let every actor close its state (a clean end), then remove them."""
@@ -205,14 +223,19 @@ class RayExecutor:
 
     def close(self) -> None:
         """Stop the Ray this executor started, or disconnect from the cluster it joined (which keeps running),
-        and put back the signal handlers ``ray.init`` replaced."""
+        and put back the signal handlers ``ray.init`` replaced; actors kept for the next map end first."""
+        if self.actors:
+            self._retire(_ray())
         if self.started_ray or self.joined_ray:
             _ray().shutdown()
             self.started_ray = self.joined_ray = False
             _restore(self._signals)
 
     def __enter__(self) -> "RayExecutor":
+        """Start or join Ray now (a run's fixed cost, timed apart from its trials), and keep it and the
+        actors up until ``__exit__``."""
         self.keep_open = True
+        self._connect()
         return self
 
     def __exit__(self, *exc) -> None:

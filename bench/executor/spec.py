@@ -62,6 +62,16 @@ class Worker:
     args: tuple = ()
     close: Callable[[Any], None] | None = None
 
+    def same_as(self, other: "Worker | None") -> bool:
+        """Whether workers set up by ``other`` can run this one's trials (equal functions and arguments);
+        arguments that cannot be compared (arrays) count as different."""
+        if other is self:
+            return True
+        try:
+            return bool(other == self)
+        except (ValueError, TypeError):  # e.g. numpy arrays among the arguments
+            return False
+
     def build(self) -> Any:
         return None if self.setup is None else self.setup(*self.args)
 

@@ -121,10 +121,11 @@ class RunSummary:
 
 
 # ----- worker side ---------------------------------------------------------------------------------
-def _worker_init(settings: RigSettings, rankers: tuple[str, ...], learners: tuple[str, ...],
-                 models: dict[str, bytes]) -> dict:
-    """A worker's rig and bound rankers, built once per worker. The learners' models come as bytes (a
-    worker on another machine cannot read the driver's workspace) and go into a workspace of its own."""
+def _worker_init(settings: RigSettings, rankers: tuple[str, ...], learners: tuple[str, ...]) -> dict:
+    """A worker's rig and bound rankers, built once per worker for every phase of a run (the
+    demonstrations and the trials). The learners are bound to a workspace of the worker's own; the models
+    the run trains reach it in the trial tasks (:func:`_install_models`), since a worker on another
+    machine cannot read the driver's workspace."""
     rig = TrialRig(settings)
     workspace = tempfile.mkdtemp(prefix="pbd-grasp-worker-")
     bound = {}
@@ -132,12 +133,23 @@ def _worker_init(settings: RigSettings, rankers: tuple[str, ...], learners: tupl
         ranker = rig.registry.get("ranker", name)
         if name in learners:
             ranker = ranker.for_workspace(workspace)
-            if name in models:
-                path = Path(ranker.model_path)
-                path.parent.mkdir(parents=True, exist_ok=True)
-                path.write_bytes(models[name])
         bound[name] = ranker
-    return {"rig": rig, "rankers": bound, "workspace": workspace}
+    return {"rig": rig, "rankers": bound, "workspace": workspace, "installed": {}}
+
+
+def _install_models(state: dict, models: dict[str, bytes]) -> None:
+    """Write each learner's model file into the worker's workspace when it differs from the one there
+    (a new inode, so the ranker's model cache reloads it)."""
+    for name, data in models.items():
+        digest = hashlib.sha256(data).hexdigest()
+        if state["installed"].get(name) == digest:
+            continue
+        path = Path(state["rankers"][name].model_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(path.name + ".partial")
+        partial.write_bytes(data)
+        partial.replace(path)
+        state["installed"][name] = digest
 
 
 def _worker_close(state: dict) -> None:
@@ -148,6 +160,7 @@ def _worker_close(state: dict) -> None:
 def _trial(state: dict, task: dict) -> dict:
     """Run one (object, pose) trial for every ranker; rows in ranker order."""
     rig: TrialRig = state["rig"]
+    _install_models(state, task["model_bytes"])
     pose, name, seed = task["pose"], task["object"], task["seed"]
     drawn = rig.place(name, pose, seed=seed)
     look = rig.look(seed)
@@ -235,6 +248,12 @@ def _model_id(ranker) -> str:
 
 
 # ----- the run -------------------------------------------------------------------------------------
+def _run_worker(config: BenchConfig, rankers, trainable) -> Worker:
+    """The one worker setup of a run, equal for its phases, so an executor reuses its workers (and
+    their worlds) from the demonstrations to the trials."""
+    return Worker(_worker_init, (config.rig, tuple(rankers), tuple(trainable)), _worker_close)
+
+
 def available_rankers(config: BenchConfig, registry) -> tuple[list[str], dict[str, str]]:
     """The requested rankers that are installed, and why each other one is left out."""
     installed = registry.names("ranker")
@@ -271,11 +290,13 @@ def run(config: BenchConfig, progress: PhaseProgress = no_progress,
         ranker = registry.get("ranker", name)
         if not isinstance(ranker, SelectionLearner):
             raise BenchError(f"ranker {name!r} cannot be trained from selections (no for_workspace/train)")
+    t0 = time.perf_counter()
     with make_executor(config.executor, config.jobs) as executor:
+        summary.timings_s["executor_start"] = time.perf_counter() - t0  # starting or joining Ray; 0 locally
         log(f"executor: {config.executor.describe(config.jobs)}")
         t0 = time.perf_counter()
         if trainable:
-            summary.training = train(config, members, trainable, workspace, progress, log, executor)
+            summary.training = train(config, members, trainable, workspace, progress, log, executor, rankers)
         summary.timings_s["training"] = time.perf_counter() - t0
         _run_trials(config, registry, rankers, trainable, members, summary, executor, progress, log)
     grasp_report.write_report(out, read_rows(out / "trials.csv"), summary, config)
@@ -306,12 +327,12 @@ def _run_trials(config: BenchConfig, registry, rankers: list[str], trainable: li
             missing = [r for r in rankers if r not in done.get((member.name, pose.index), set())]
             if missing:
                 tasks.append({"object": member.name, "pose": pose, "missing": missing, "models": models,
-                              "seed": stable_seed(config.seed, member.name, pose.index)})
+                              "model_bytes": model_bytes, "seed": stable_seed(config.seed, member.name, pose.index)})
     summary.trials_skipped = total - len(tasks)
     if summary.trials_skipped:
         log(f"resuming: {summary.trials_skipped} of {total} trials are already in {trials_path}")
     by_name = {m.name: m for m in members}
-    worker = Worker(_worker_init, (config.rig, tuple(rankers), tuple(trainable), model_bytes), _worker_close)
+    worker = _run_worker(config, rankers, trainable)
     with RowWriter(trials_path, TRIAL_FIELDS, _trial_key) as writer:
         progress("trials", summary.trials_skipped, total)
         for k, result in enumerate(executor.map(_trial, tasks, worker), start=1):
@@ -327,9 +348,11 @@ def _run_trials(config: BenchConfig, registry, rankers: list[str], trainable: li
 
 
 def train(config: BenchConfig, members: list[Member], trainable: list[str], workspace: Path,
-          progress: PhaseProgress, log: Callable[[str], None], executor=None) -> dict:
+          progress: PhaseProgress, log: Callable[[str], None], executor=None,
+          rankers: list[str] | None = None) -> dict:
     """The demonstrator's selections on the trained objects (those not yet in the store), then each
-    trainable ranker retrained when selections were added or it has no model."""
+    trainable ranker retrained when selections were added or it has no model. ``rankers`` (the run's) make
+    the workers' setup the trials' one, so an executor used for both keeps its workers."""
     store = PreferenceStore.for_workspace(workspace)
     have = {(s.object_key, s.record.step_id) for s in store.selections()}
     poses = training_poses(config.selections)
@@ -342,7 +365,7 @@ def train(config: BenchConfig, members: list[Member], trainable: list[str], work
     executor = executor or make_executor(config.executor, config.jobs)
     with RowWriter(workspace / "training.csv", TRAINING_FIELDS, _selection_key) as writer:
         progress("demonstrations", total - len(tasks), total)
-        worker = Worker(_worker_init, (config.rig, (), (), {}), _worker_close)
+        worker = _run_worker(config, rankers or trainable, trainable)
         for k, result in enumerate(executor.map(_selection, tasks, worker), start=1):
             task, pose = result["task"], result["task"]["pose"]
             if result["selected"] is not None:

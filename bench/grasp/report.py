@@ -132,12 +132,13 @@ def _p(p: float) -> str:
 
 
 def markdown(analysis: dict, rates: dict, roles: dict, rankers: list[str], rows: list[dict], meta: dict) -> str:
+    times = ", ".join(f"{phase.replace('_', ' ')} {s:.0f} s" for phase, s in meta["timings_s"].items())
     lines = [f"# Grasp experiment: {', '.join(rankers)}", "",
              f"- date: {meta['date_utc']}; machine: {meta['machine']}",
              f"- object set `{meta['objects']}`, {meta['poses']} poses per object, seed {meta['seed']}, "
              f"{meta['jobs']} jobs; camera {meta['image_px'][0]}x{meta['image_px'][1]}, segmenter "
              f"`{meta['segmenter']}`, sampler `{meta['sampler']}`",
-             f"- time: {', '.join(f'{k} {v:.0f} s' for k, v in meta['timings_s'].items())} "
+             f"- time: {times} "
              f"({meta['trials_run']} trials run, {meta['trials_resumed']} resumed from an earlier run)"]
     for name, why in meta["skipped_rankers"].items():
         lines.append(f"- **ranker `{name}` skipped**: {why}")

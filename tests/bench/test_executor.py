@@ -137,3 +137,26 @@ def test_every_trial_command_takes_the_executor_options(command):
     args = parser.parse_args(command + ["--executor", "ray", "--ray-address", "ray://head:10001", "--jobs", "4"])
     assert executor_from_args(args) == ExecutorSpec("ray", "ray://head:10001") and args.jobs == 4
     assert executor_from_args(parser.parse_args(command)) == ExecutorSpec(), "local is the default"
+
+
+@pytest.mark.parametrize("workers", [1, pytest.param(2, marks=pytest.mark.slow)])
+def test_inside_with_the_next_map_with_the_same_setup_reuses_the_workers(workers):
+    setup = Worker(trials.make_state, (5,))
+    with LocalExecutor(workers) as executor:
+        first = list(executor.map(trials.seeded_row, TASKS, setup))
+        again = list(executor.map(trials.seeded_row, TASKS, Worker(trials.make_state, (5,))))
+        other = list(executor.map(trials.seeded_row, TASKS, Worker(trials.make_state, (7,))))
+    pids = {r["pid"] for r in first + again}
+    assert len(pids) <= workers, f"expected the same {workers} worker process(es) for both maps, got {pids}"
+    assert sum(r["worker_trials"] for r in again) > sum(r["worker_trials"] for r in first), \
+        "the second map's trials run on states that ran the first map's"
+    assert min(r["worker_trials"] for r in other) == 1, "a different setup builds new states"
+    assert _rows(again) == _rows(first), "reusing a worker changes no row"
+    assert {r["value"] for r in other} == {r["value"] + 2 for r in first}, "the new setup's offset is used"
+
+
+def test_without_with_each_map_builds_its_own_state():
+    executor = LocalExecutor(1)
+    list(executor.map(trials.seeded_row, TASKS[:2], Worker(trials.make_state, (5,))))
+    second = list(executor.map(trials.seeded_row, TASKS[:2], Worker(trials.make_state, (5,))))
+    assert [r["worker_trials"] for r in second] == [1, 2], "outside with, nothing is kept between maps"

@@ -57,6 +57,17 @@ def test_the_same_rows_as_the_local_executor_with_state_built_once_per_worker():
         assert counts == list(range(1, len(counts) + 1)), "each worker's state is built once and reused"
 
 
+def test_inside_with_the_actors_are_kept_for_the_next_map_with_the_same_setup():
+    with RayExecutor(2) as executor:
+        first = list(executor.map(trials.seeded_row, TASKS, Worker(trials.make_state, (5,))))
+        again = list(executor.map(trials.seeded_row, TASKS, Worker(trials.make_state, (5,))))
+        other = list(executor.map(trials.seeded_row, TASKS, Worker(trials.make_state, (7,))))
+    assert {r["pid"] for r in again} == {r["pid"] for r in first}, "expected the same two actors"
+    assert min(r["worker_trials"] for r in again) > 1, "their states ran the first map's trials"
+    assert min(r["worker_trials"] for r in other) == 1, "a different setup gets new actors"
+    assert _rows(again) == _rows(first)
+
+
 def test_a_worker_killed_mid_trial_runs_the_trial_again_with_every_row_once(tmp_path):
     marker = tmp_path / "killed"
     tasks = [dict(t, marker=str(marker), victim=(k == 1)) for k, t in enumerate(TASKS)]
