@@ -139,12 +139,22 @@ def object_features(segment_or_points, colors: np.ndarray | None = None, up=(0.0
 
 
 GRASP_FEATURE_NAMES = ("approach_up", "approach_major", "approach_minor", "closing_up", "height_share",
-                       "major_share", "minor_share", "centre_share")
-"""Names of the per-candidate geometric features of :func:`grasp_features`."""
+                       "major_share", "minor_share", "centre_share",
+                       "approach_level", "height_offset", "centroid_share", "axis_share", "approach_axis")
+"""Names of the per-candidate geometric features of :func:`grasp_features`: eight in the object's box
+frame, then five against the points as perceived (their centroid and 3-D principal axis)."""
+
+
+def _principal_axis(centred: np.ndarray) -> np.ndarray:
+    """(3,) the unit first principal axis of centred (N, 3) points (any unit vector for fewer than 2)."""
+    if len(centred) < 2:
+        return np.array([1.0, 0.0, 0.0])
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    return vectors[:, -1]
 
 
 def grasp_features(grasps, points_m: np.ndarray, up=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """(n, 8) where each grasp is on the object, in the object's box frame (:func:`object_frame`):
+    """(n, 13) where each grasp is on the object. In the object's box frame (:func:`object_frame`):
 
     ``approach_up`` the approach's component along ``up`` (-1: straight down, 0: horizontal);
     ``approach_major`` and ``approach_minor`` how far the approach runs along the box's major and minor
@@ -152,19 +162,38 @@ def grasp_features(grasps, points_m: np.ndarray, up=(0.0, 0.0, 1.0)) -> np.ndarr
     cosine); ``height_share`` the grasp point's height in the box (0 bottom, 1 top); ``major_share``
     and ``minor_share`` its distance from the box's centre along those axes as a share of the half
     extent (1: at the end); ``centre_share`` its distance from the box centre as a share of the box's
-    half diagonal. Unitless, so the features of a mug and of a cereal box compare."""
+    half diagonal.
+
+    Against the points as the camera saw them (one view: their centroid ``c`` is not the box centre)
+    and their first 3-D principal axis ``e`` (the object's longest direction, vertical for a standing
+    bottle): ``approach_level`` how vertical the approach is, either way (``abs(approach_up)``: 0
+    horizontal, 1 vertical); ``height_offset`` the grasp point's distance from mid-height as a share of
+    the half height (the vertical companion of ``major_share``); ``centroid_share`` its distance from
+    ``c`` as a share of the points' RMS distance from ``c``; ``axis_share`` ``abs((p - c) . e)`` as a
+    share of the points' largest such value (1: at an end of the object's long axis); ``approach_axis``
+    the absolute cosine of the approach with ``e``. Unitless, so the features of a mug and of a cereal
+    box compare."""
     p = _points(points_m)
     frame = object_frame(p, up)
     origin, axes = frame[:3, 3], frame[:3, :3]
     height, length, width = object_dimensions(p, up)
     half = np.maximum(np.array([length, width, height]) / 2.0, 1e-6)
     half_diagonal = float(np.linalg.norm(half))
+    centroid = p.mean(axis=0)
+    centred = p - centroid
+    rms = max(float(np.sqrt((centred ** 2).sum(axis=1).mean())), 1e-6)
+    axis = _principal_axis(centred)
+    reach = max(float(np.abs(centred @ axis).max()), 1e-6)
     out = np.zeros((len(grasps), len(GRASP_FEATURE_NAMES)))
     for k, grasp in enumerate(grasps):
         rotation = np.asarray(grasp.rotation, dtype=np.float64)
         approach, closing = rotation[:, 0], rotation[:, 1]
-        local = axes.T @ (np.asarray(grasp.position_m, dtype=np.float64) - origin)
-        out[k] = [approach @ axes[:, 2], abs(approach @ axes[:, 0]), abs(approach @ axes[:, 1]),
+        position = np.asarray(grasp.position_m, dtype=np.float64)
+        local = axes.T @ (position - origin)
+        approach_up = float(approach @ axes[:, 2])
+        out[k] = [approach_up, abs(approach @ axes[:, 0]), abs(approach @ axes[:, 1]),
                   abs(closing @ axes[:, 2]), local[2] / (2 * half[2]) + 0.5, abs(local[0]) / half[0],
-                  abs(local[1]) / half[1], float(np.linalg.norm(local)) / half_diagonal]
+                  abs(local[1]) / half[1], float(np.linalg.norm(local)) / half_diagonal,
+                  abs(approach_up), abs(local[2]) / half[2], float(np.linalg.norm(position - centroid)) / rms,
+                  abs((position - centroid) @ axis) / reach, abs(approach @ axis)]
     return out

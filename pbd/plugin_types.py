@@ -60,7 +60,7 @@ class RankingContext:
     seed: int = 0
     """Seed for rankers that draw random numbers, so runs are reproducible."""
     grasp_features: np.ndarray | None = None
-    """(n, 8) where each candidate is on the object, in the object's box frame
+    """(n, 13) where each candidate is on the object, in the object's box frame and against its points
     (:func:`pbd.features.grasp_features`, names in ``GRASP_FEATURE_NAMES``); None when not computed."""
 
 
@@ -100,7 +100,7 @@ class SelectionRecord:
     program: str = ""
     step_id: str = ""
     grasp_features: np.ndarray | None = None
-    """(n, 8) the candidates' geometric features (:attr:`RankingContext.grasp_features`), in the order of
+    """(n, 13) the candidates' geometric features (:attr:`RankingContext.grasp_features`), in the order of
     ``metrics``; None when the caller had none (older stores, other callers)."""
 
 

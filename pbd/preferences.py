@@ -55,7 +55,10 @@ FEATURE_NAMES: tuple[str, ...] = (
 SCHEMA_VERSION = 2
 """1: the paper's fields; 2 adds ``grasp_features_json`` (the candidates' geometric features, NULL for
 selections stored without them). A version 1 store gains the column when it is opened."""
-N_GRASP_FEATURES = 8
+N_GRASP_FEATURES = 13
+"""Geometric features per candidate (:data:`pbd.features.GRASP_FEATURE_NAMES`). Selections stored with
+another number (the 8 of pbd before the features against the perceived points) are read as stored
+without grasp features: ``pairwise-geo`` leaves them out, ``pairwise`` still learns from them."""
 BUSY_TIMEOUT_S = 10.0
 """How long a writer waits for another process's transaction before giving up."""
 
@@ -119,7 +122,7 @@ def pairwise_rows(object_features: np.ndarray, metrics: np.ndarray, selected: in
 
     For every other candidate i: [f, m_s - m_i] labelled 1 (s preferred), then [f, m_i - m_s] labelled 0.
     Rows come in that order: the n-1 positive rows first, by increasing i, then the n-1 negative rows.
-    With ``grasp_features`` (n, 8) each row also holds g_s - g_i (or g_i - g_s): (2(n-1), 19) rows,
+    With ``grasp_features`` (n, 13) each row also holds g_s - g_i (or g_i - g_s): (2(n-1), 24) rows,
     the input of the ``pairwise-geo`` ranker (:func:`geometry_pair_vectors`).
     """
     m = _check_metrics(metrics)
@@ -136,12 +139,25 @@ def pairwise_rows(object_features: np.ndarray, metrics: np.ndarray, selected: in
 
 def geometry_pair_vectors(object_features: np.ndarray, metric_differences: np.ndarray,
                           geometry_differences: np.ndarray) -> np.ndarray:
-    """(k, 19) pairwise vectors [object features, m_i - m_j, g_i - g_j] of the ``pairwise-geo`` ranker:
+    """(k, 24) pairwise vectors [object features, m_i - m_j, g_i - g_j] of the ``pairwise-geo`` ranker:
     the paper's 11 values and the difference of the two grasps' geometric features
     (:func:`pbd.features.grasp_features`). The single definition, for training rows and ranking alike."""
     base = pair_vectors(object_features, metric_differences)
     g = np.asarray(geometry_differences, dtype=np.float64).reshape(-1, N_GRASP_FEATURES)
     return np.hstack([base, g])
+
+
+def _stored_geometry(text: str | None) -> np.ndarray | None:
+    """A stored ``grasp_features_json``: (n, N_GRASP_FEATURES), or None when absent or made with another
+    feature set (rows of another width: an older pbd's 8 features)."""
+    if text is None:
+        return None
+    rows = json.loads(text)
+    if not isinstance(rows, list) or any(not isinstance(r, list) or len(r) != N_GRASP_FEATURES for r in rows):
+        if isinstance(rows, list) and all(isinstance(r, list) for r in rows):
+            return None
+        raise ValueError(f"grasp features are not a list of rows: {text[:60]!r}")
+    return np.asarray(rows, dtype=np.float64).reshape(-1, N_GRASP_FEATURES)
 
 
 @dataclass(frozen=True)
@@ -326,8 +342,7 @@ class PreferenceStore:
                     source=source,
                     program=program,
                     step_id=step,
-                    grasp_features=None if geometry is None else
-                    np.asarray(json.loads(geometry), dtype=np.float64).reshape(-1, N_GRASP_FEATURES),
+                    grasp_features=_stored_geometry(geometry),
                 )
             except (TypeError, ValueError) as exc:  # a row edited by hand or by another program
                 raise StoreError(str(self.path), f"selection {sid} is damaged ({type(exc).__name__}: {exc})",

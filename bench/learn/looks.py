@@ -31,6 +31,7 @@ from bench.learn.users import GEOMETRIC_USERS, choose
 from pbd.atomic import atomic_write_bytes
 from pbd.grasp import Grasp
 from pbd.plugin_types import RankingContext
+from pbd.preferences import N_GRASP_FEATURES
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,7 @@ class LookData:
     rotations: np.ndarray
     widths_m: np.ndarray
     grasp_features: np.ndarray
-    """(n, 8) the candidates' geometric features (:func:`pbd.features.grasp_features`), for ``pairwise-geo``."""
+    """(n, 13) the candidates' geometric features (:func:`pbd.features.grasp_features`), for ``pairwise-geo``."""
     choices: dict[str, int]
     """User -> index of the chosen candidate (-1: none)."""
     orders: dict[str, list[int]]
@@ -88,13 +89,16 @@ def save_look(folder: Path, look: LookData) -> None:
 
 
 def load_look(folder: Path, key: LookKey) -> LookData | None:
-    """The saved look, or None when there is none (or it cannot be read: it is made again)."""
+    """The saved look, or None when there is none, it cannot be read or its grasp features are of another
+    feature set (it is made again)."""
     path = look_path(folder, key)
     if not path.exists():
         return None
     try:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
+            if data["grasp_features"].shape[1:] != (N_GRASP_FEATURES,):  # made with another feature set
+                return None
             return LookData(key, data["object_features"], data["metrics"], data["positions_m"], data["rotations"],
                             data["widths_m"], data["grasp_features"], {k: int(v) for k, v in meta["choices"].items()},
                             {k: [int(i) for i in v] for k, v in meta["orders"].items()})

@@ -11,7 +11,8 @@ after an abandoned demonstration's choices are removed (training on a store left
 
 ``pairwise-geo`` is the same method with a richer pair vector: the paper's 11 values and the difference
 of the two grasps' geometric features (the approach against the table normal and the object's axes,
-where on the object the grasp point is: :func:`pbd.features.grasp_features`), 19 in all; it learns from
+where on the object the grasp point is, against the box and the perceived points:
+:func:`pbd.features.grasp_features`), 24 in all; it learns from
 the same store (selections stored with grasp features) and writes ``models/pairwise-geo.npz``. The
 paper's model stays the ``pairwise`` default.
 

@@ -39,7 +39,7 @@ FORMAT = model_file.ModelFormat(MODEL_KIND, MODEL_VERSION, MODEL_RELPATH, what="
 
 @dataclass(frozen=True)
 class Variant:
-    """One pairwise model: the paper's (11 values per pair) or ``pairwise-geo`` (19: the paper's and the
+    """One pairwise model: the paper's (11 values per pair) or ``pairwise-geo`` (24: the paper's and the
     difference of the two grasps' geometric features, :func:`pbd.features.grasp_features`)."""
 
     name: str

@@ -76,7 +76,7 @@ def _synthetic_look(rng, name: str, role: str, purpose: str, index: int) -> Look
     features = np.array([50.0, 10.0, -5.0, 0.1, 0.08, 0.05])
     choice = users.choose("top", positions, rotations, BAR)
     key = LookKey(name, role, purpose, Pose(index, 0.6, 0.0, 0.0))
-    geometry = np.zeros((n, 8))
+    geometry = np.zeros((n, 13))
     geometry[:, 0] = rotations[:, 2, 0]
     return LookData(key, features, metrics, positions, rotations, np.full(n, 0.05), geometry, {"top": choice},
                     {"random": [int(i) for i in rng.permutation(n)]})

@@ -352,7 +352,7 @@ def test_training_on_an_emptied_store_removes_the_stale_model(tmp_path):
 def _geo_record(rng, selected=None):
     """A selection by a user who wants the approach closest to straight down (geometry column 0)."""
     n = 10
-    geometry = rng.uniform(0, 1, (n, 8))
+    geometry = rng.uniform(0, 1, (n, 13))
     geometry[:, 0] = rng.uniform(-1, 0, n)
     metrics = rng.uniform(0, 1, (n, 5))
     return SelectionRecord(np.array([50.0, 0.0, 0.0, 0.1, 0.2, 0.06]), metrics,
