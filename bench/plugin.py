@@ -1,4 +1,4 @@
-"""The benchmarks' commands: ``pbd bench run | segment | rank | grasp | learn | replay | reliability | clear``, ``pbd ranker label`` and
+"""The benchmarks' commands: ``pbd bench run | segment | rank | retrain | grasp | learn | replay | reliability | clear``, ``pbd ranker label`` and
 ``pbd dataset render``, added through ``pbd_add_commands`` (entry point ``bench`` in the ``pbd`` group).
 
 The core may not import ``bench``, so its commands come from this plugin module, registered exactly as a
@@ -17,6 +17,7 @@ from bench.grasp import labels_cli
 from bench.learn import cli as learn_cli
 from bench.programs import bench as programs_bench
 from bench.rank import bench as rank_bench
+from bench.rank import retrain as retrain_bench
 from bench.reliability import cli as reliability_cli
 from bench.replay import cli as replay_cli
 from bench.run import bench as run_bench
@@ -31,6 +32,7 @@ def pbd_add_commands(commands: argparse._SubParsersAction, bench: argparse._SubP
     run_bench.add_parser(bench)
     segment_bench.add_parser(bench)
     rank_bench.add_parser(bench)
+    retrain_bench.add_parser(bench)
     grasp_cli.add_parser(bench)
     learn_cli.add_parser(bench)
     replay_cli.add_parser(bench)

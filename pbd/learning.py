@@ -4,8 +4,8 @@ at once, and taking an abandoned demonstration's choices back out.
 Every grasp the user selects reaches the ``pbd_grasp_selected`` hook (the ``pairwise`` plugin stores it in
 the workspace's preference store, :mod:`pbd.preferences`). After each choice :meth:`ChoiceLearning.retrain`
 refits every installed :class:`pbd.plugin_types.SelectionLearner` on that store (no cross-validation: a
-user's store is tens of selections, and a full 50-tree refit on them takes well under a second; the
-figure is in docs/benchmarks.md), so the next candidates the demonstration shows, and the program's
+user's store is tens of selections, and a full refit on them takes well under a second; the figure,
+``pbd bench retrain``, is in docs/benchmarks.md), so the next candidates the demonstration shows, and the program's
 replay, are ranked with the choice in. :meth:`ChoiceLearning.forget` removes the selections of steps that
 will never be saved (an undone grasp, a grasp that failed, a demonstration left without saving), in one
 transaction, and retrains; a store left with no selections leaves no model (the ranker falls back to its
@@ -37,6 +37,9 @@ class Retrained:
     selections: int
     """Selections in the store it was fitted on (0: none left, no model)."""
     seconds: float
+    """Wall time of the refit (read the store, fit, write the model)."""
+    cpu_seconds: float
+    """CPU time of this process for the same (on a loaded machine the wall time is mostly waiting)."""
 
     def text(self) -> str:
         if self.selections == 0:
@@ -67,14 +70,14 @@ class ChoiceLearning:
         for name in self.learners():
             ranker = self.registry.get("ranker", name)
             selections = PreferenceStore.for_workspace().stats().selections
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             try:
                 call_plugin("ranker", name, "train", ranker.train, folds=0)
             except PbdError:
                 if PreferenceStore.for_workspace().stats().rows > 0:
                     raise
                 selections = 0  # nothing to learn from: the plugin removed its model
-            out.append(Retrained(name, selections, time.perf_counter() - t0))
+            out.append(Retrained(name, selections, time.perf_counter() - t0, time.process_time() - c0))
         return out
 
     def forget(self, step_ids: list[str]) -> int:

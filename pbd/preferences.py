@@ -132,18 +132,22 @@ def pairwise_rows(object_features: np.ndarray, metrics: np.ndarray, selected: in
     y = np.concatenate([np.ones(len(others), dtype=np.int64), np.zeros(len(others), dtype=np.int64)])
     if grasp_features is None:
         return pair_vectors(object_features, diffs), y
-    g = np.asarray(grasp_features, dtype=np.float64).reshape(len(m), N_GRASP_FEATURES)
+    g = np.asarray(grasp_features, dtype=np.float64)
+    if g.ndim != 2 or g.shape[0] != len(m):
+        raise ValueError(f"grasp_features must have one row per candidate ({len(m)}), got shape {g.shape}")
     g_others = np.delete(g, s, axis=0)
     return geometry_pair_vectors(object_features, diffs, np.concatenate([g[s] - g_others, g_others - g[s]])), y
 
 
 def geometry_pair_vectors(object_features: np.ndarray, metric_differences: np.ndarray,
                           geometry_differences: np.ndarray) -> np.ndarray:
-    """(k, 24) pairwise vectors [object features, m_i - m_j, g_i - g_j] of the ``pairwise-geo`` ranker:
+    """(k, 11 + g) pairwise vectors [object features, m_i - m_j, g_i - g_j] of the ``pairwise-geo`` ranker
+    (g = 13 grasp features, 24 values):
     the paper's 11 values and the difference of the two grasps' geometric features
     (:func:`pbd.features.grasp_features`). The single definition, for training rows and ranking alike."""
     base = pair_vectors(object_features, metric_differences)
-    g = np.asarray(geometry_differences, dtype=np.float64).reshape(-1, N_GRASP_FEATURES)
+    g = np.asarray(geometry_differences, dtype=np.float64)
+    g = g.reshape(len(base), -1) if g.size else np.zeros((len(base), 0))
     return np.hstack([base, g])
 
 

@@ -49,7 +49,8 @@ from pbd.progress import PhaseProgress, no_progress
 DEFAULT_RANKERS = ("pairwise", "pairwise-geo", "random", "pointwise", "agile")
 DEFAULT_SELECTIONS = (1, 2, 4, 8, 16)
 SETS = ("trained", "novel")
-FIELDS = ("user", "ranker", "selections", "set", "top1", "top3", "looks", "retrain_s", "retrain_max_s", "seed")
+FIELDS = ("user", "ranker", "selections", "set", "top1", "top3", "looks", "retrain_s", "retrain_max_s", "retrain_cpu_s",
+          "seed")
 PROGRAM = "bench-learn"
 
 
@@ -171,13 +172,15 @@ def curve_trial(task: dict) -> list[dict]:
     by_set = {s: [look for look in test if look.key.role == s] for s in SETS}
     rows = []
 
-    def add_rows(k: int, orders_for: Callable[[LookData], list[int]], retrain: list[float]) -> None:
+    def add_rows(k: int, orders_for: Callable[[LookData], list[int]], retrain: list[float],
+                 retrain_cpu: list[float] = ()) -> None:
         for s in SETS:
             looks = by_set[s]
             top1, top3, n = score([orders_for(look) for look in looks], [look.choices.get(user, -1) for look in looks])
             rows.append({"user": user, "ranker": name, "selections": k, "set": s, "top1": _r(top1), "top3": _r(top3),
                          "looks": n, "retrain_s": _r(retrain[-1]) if retrain else "",
-                         "retrain_max_s": _r(max(retrain)) if retrain else "", "seed": task["seed"]})
+                         "retrain_max_s": _r(max(retrain)) if retrain else "",
+                         "retrain_cpu_s": _r(retrain_cpu[-1]) if retrain_cpu else "", "seed": task["seed"]})
 
     if not task["learner"]:
         for k in settings["selections"]:
@@ -191,20 +194,22 @@ def curve_trial(task: dict) -> list[dict]:
         ranker = registry.get("ranker", name)
         learning = ChoiceLearning(registry, PROGRAM, source=f"scripted-{user}")
         retrain: list[float] = []
+        retrain_cpu: list[float] = []
         wanted = sorted(settings["selections"])
         for i, look in enumerate(train[:wanted[-1]], start=1):
             record = SelectionRecord(object_features=look.object_features, metrics=look.metrics,
                                      grasp_features=look.grasp_features, selected=look.choices[user], landmark={"name": look.key.object},
                                      source=f"scripted-{user}", program=PROGRAM, step_id=f"selection-{i}")
-            started = time.perf_counter()
+            started, started_cpu = time.perf_counter(), time.process_time()
             for _ in registry.call_each("pbd_grasp_selected", record_failures=False, record=record):
                 pass
-            stored = time.perf_counter() - started
+            stored, stored_cpu = time.perf_counter() - started, time.process_time() - started_cpu
             for done in learning.retrain():
                 if done.ranker == name:
                     retrain.append(stored + done.seconds)
+                    retrain_cpu.append(stored_cpu + done.cpu_seconds)
             if i in wanted:
-                add_rows(i, lambda look: list(ranker.rank(look.context(task["seed"])).order), retrain)
+                add_rows(i, lambda look: list(ranker.rank(look.context(task["seed"])).order), retrain, retrain_cpu)
     return rows
 
 

@@ -63,14 +63,21 @@ def markdown(rows: list[dict], summary, config) -> str:
                 body.append([ranker, s, looks] + [f"{_cell(cells[k][1])} ({_cell(cells[k][0])})" if k in cells else ""
                                                   for k in ks])
         lines += markdown_table(header, body) + [""]
-    times = [(_num(r["retrain_s"]), int(r["selections"])) for r in rows if r.get("retrain_s") not in ("", None)]
+    times = [(_num(r["retrain_s"]), int(r["selections"]), r["ranker"], _num(r.get("retrain_cpu_s") or "nan"))
+             for r in rows if r.get("retrain_s") not in ("", None)]
     if times:
-        one = [t for t, k in times if k == 1]
         lines += ["## retraining (store the choice through the hook, then `ChoiceLearning.retrain`)", "",
-                  f"After one selection: {_cell(float(np.max(one))) if one else '-'} s at most over the users "
-                  f"(target under {TARGET_RETRAIN_S} s); slowest retrain of the run: "
-                  f"{_cell(max(_num(r['retrain_max_s']) for r in rows if r.get('retrain_max_s') not in ('', None)))} s.",
-                  ""]
+                  f"Target: under {TARGET_RETRAIN_S} s after one selection. Wall and CPU seconds of the ranker's "
+                  "own retrain (the store's write included), at most over the users:", ""]
+        body = []
+        for ranker in sorted({t[2] for t in times}):
+            one = [t for t in times if t[2] == ranker and t[1] == 1]
+            worst = max(_num(r["retrain_max_s"]) for r in rows
+                        if r["ranker"] == ranker and r.get("retrain_max_s") not in ("", None))
+            body.append([ranker, _cell(max(t[0] for t in one)) if one else "-",
+                         _cell(max(t[3] for t in one)) if one else "-", _cell(worst)])
+        lines += markdown_table(["ranker", "after 1 selection, wall s", "CPU s", "slowest retrain of the run, wall s"],
+                                body) + [""]
     target_k = 8 if 8 in ks else max(ks)
     for learner in [r for r in rankers if r in getattr(summary, "learners", ["pairwise"])]:
         misses = []

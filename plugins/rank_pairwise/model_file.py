@@ -47,6 +47,10 @@ class Variant:
     geometry: bool
     feature_names: tuple[str, ...]
     format: model_file.ModelFormat
+    n_trees: int = 50
+    """Trees in the forest (the paper's 50)."""
+    max_features: str | None = "sqrt"
+    """Columns tried at each split (scikit-learn's ``max_features``; ``"sqrt"`` is its default, None all)."""
 
 
 PAPER = Variant("pairwise", False, tuple(FEATURE_NAMES), FORMAT)
@@ -54,7 +58,11 @@ GEOMETRY = Variant(
     "pairwise-geo", True, tuple(FEATURE_NAMES) + tuple(f"d_{n}" for n in GRASP_FEATURE_NAMES),
     model_file.ModelFormat("pbd.pairwise-geo-grasp-preference", MODEL_VERSION, Path("models") / "pairwise-geo.npz",
                            what="a pairwise-geo model file", retrain_hint="retrain with `pbd ranker train --ranker "
-                           "pairwise-geo`"))
+                           "pairwise-geo`"),
+    n_trees=20, max_features=None)
+"""20 trees, every column tried at each split: chosen by grouped cross-validation on the training looks
+of ``pbd bench learn`` (:mod:`bench.learn.cv`; no worse than 50 trees at a column subset, at 2.2 times
+less fitting; docs/benchmarks.md)."""
 
 
 def model_path(workspace: str | os.PathLike | None = None, variant: Variant = PAPER) -> Path:

@@ -121,6 +121,7 @@ def test_pairwise_learns_a_top_user_through_the_tui_path(synthetic_run, monkeypa
     assert by[(8, "novel")]["top3"] >= 0.8, f"pairwise after 8 top selections: {by[(8, 'novel')]}"
     assert all(r["looks"] == 6 for r in rows)
     assert 0 < by[(1, "trained")]["retrain_s"] < 30, "each selection is followed by a timed retrain"
+    assert 0 < by[(1, "trained")]["retrain_cpu_s"] <= by[(1, "trained")]["retrain_s"] + 0.05, "CPU time recorded too"
     assert "PBD_WORKSPACE" not in __import__("os").environ, "the trial restores the environment"
 
 
@@ -132,6 +133,17 @@ def test_a_fixed_ranker_is_scored_from_the_looks_alike_for_every_k(synthetic_run
     trained = [(r["top1"], r["top3"]) for r in rows if r["set"] == "trained"]
     assert len(trained) == 2 and trained[0] == trained[1]
     assert all(r["retrain_s"] == "" for r in rows)
+
+
+def test_the_cross_validation_reads_only_the_selection_looks_and_finds_the_top_user(synthetic_run):
+    from bench.learn import cv
+
+    out, train, _ = synthetic_run
+    looks = cv.training_looks(out / "looks")
+    assert [look.key.name for look in looks] == train, "the selection looks, in selection order; no held-out look"
+    # the synthetic looks carry the approach in grasp feature 0 only: the box features can learn `top`
+    top1, top3, cpu = cv.cross_validate(looks, "top", cv.Candidate("box-8", 10), k=8, folds=3)
+    assert top3 >= 0.8 and cpu > 0, f"box-8 on a top user: top-3 {top3}"
 
 
 def _parser():
@@ -172,3 +184,19 @@ def test_an_unknown_user_is_refused_before_any_work(tmp_path):
 
     with pytest.raises(BenchError, match="unknown user 'tall'; users: top, side, centre, end, success"):
         run(LearnConfig(users=("tall",), out=tmp_path, rig=RIG))
+
+
+def test_the_retrain_bench_times_every_learner_on_the_tui_path(monkeypatch):
+    from bench.grasp.trial import make_registry
+    from bench.rank import retrain
+
+    monkeypatch.delenv("PBD_WORKSPACE", raising=False)
+    registry = make_registry(RIG)
+    lines: list[str] = []
+    timings = retrain.run((1, 3), candidates=6, repeats=2, registry=registry, out=lines.append)
+    names = {(t.ranker, t.selections) for t in timings}
+    assert names == {(r, n) for r in ("all", "pairwise", "pairwise-geo") for n in (1, 3)}, names
+    for t in timings:
+        assert len(t.wall_s) == 2 and all(0 < c < 30 for c in t.cpu_s), f"{t.ranker} after {t.selections}: {t}"
+    assert any("after one selection, every learner" in line for line in lines)
+    assert "PBD_WORKSPACE" not in __import__("os").environ, "the bench restores the environment"
