@@ -40,6 +40,19 @@ PERCEIVED = (0,) + tuple(range(8, len(GRASP_FEATURE_NAMES)))
 FEATURE_SETS = {"paper": (), "box-8": BOX, "all-13": ALL, "perceived-6": PERCEIVED}
 """Grasp-feature columns of each candidate (``paper``: none, the 11-value pair of ``pairwise``)."""
 TREES = (50, 20, 10)
+BASES = {"paper": tuple(range(11)), "metrics": tuple(range(6, 11)), "none": ()}
+"""Which of the paper's 11 values a candidate's pair keeps: all (object features and metric differences),
+the metric differences only, or none (the grasp-feature differences alone)."""
+
+
+class _Columns:
+    """A fitted classifier that sees only some columns of the pair vectors it is given."""
+
+    def __init__(self, model, columns: tuple[int, ...]):
+        self.model, self.columns, self.classes_ = model, list(columns), model.classes_
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        return self.model.predict_proba(np.asarray(X)[:, self.columns])
 
 
 @dataclass(frozen=True)
@@ -48,10 +61,17 @@ class Candidate:
     trees: int
     max_features: str | None = "sqrt"
     """Columns tried per split (scikit-learn's ``max_features``): ``"sqrt"`` or None (all)."""
+    base: str = "paper"
+    """Which of the paper's 11 pair values are kept (:data:`BASES`)."""
 
     @property
     def name(self) -> str:
-        return f"{self.features}, {self.trees} trees" + ("" if self.max_features == "sqrt" else ", all columns per split")
+        return (f"{self.features}, {self.trees} trees" + ("" if self.max_features == "sqrt" else ", all columns per split")
+                + ("" if self.base == "paper" else f", pair base: {self.base}"))
+
+    def kept(self, n_geometry: int) -> tuple[int, ...]:
+        """The pair-vector columns the model sees."""
+        return BASES[self.base] + tuple(range(11, 11 + n_geometry))
 
 
 def training_looks(folder: Path) -> list[LookData]:
@@ -69,14 +89,16 @@ def _pose(values) -> Pose:
 
 
 def fit(looks: list[LookData], user: str, columns: tuple[int, ...], trees: int, seed: int = 0,
-        max_features: str | None = "sqrt"):
+        max_features: str | None = "sqrt", kept: tuple[int, ...] | None = None):
     xs, ys = [], []
     for look in looks:
         X, y = pairwise_rows(look.object_features, look.metrics, look.choices[user],
                              look.grasp_features[:, columns] if columns else None)
         xs.append(X)
         ys.append(y)
-    return fit_forest(np.concatenate(xs), np.concatenate(ys), seed, n_trees=trees, max_features=max_features)
+    X = np.concatenate(xs)
+    kept = tuple(range(X.shape[1])) if kept is None else kept
+    return _Columns(fit_forest(X[:, list(kept)], np.concatenate(ys), seed, n_trees=trees, max_features=max_features), kept)
 
 
 def top_k(model, look: LookData, user: str, columns: tuple[int, ...]) -> tuple[bool, bool]:
@@ -99,7 +121,7 @@ def cross_validate(looks: list[LookData], user: str, candidate: Candidate, k: in
     for train, test in GroupKFold(n_splits=min(folds, len(set(groups)))).split(mine, groups=groups):
         chosen = [mine[i] for i in sorted(train)][:k]
         c0 = time.process_time()
-        model = fit(chosen, user, columns, candidate.trees, seed, candidate.max_features)
+        model = fit(chosen, user, columns, candidate.trees, seed, candidate.max_features, candidate.kept(len(columns)))
         cpu += time.process_time() - c0
         fits += 1
         for i in test:
@@ -118,13 +140,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--features", default=",".join(FEATURE_SETS))
     parser.add_argument("--trees", default=",".join(str(t) for t in TREES))
     parser.add_argument("--max-features", default="sqrt", help="comma-separated: sqrt and/or all")
+    parser.add_argument("--bases", default="paper", help=f"comma-separated pair bases: {', '.join(BASES)}")
     args = parser.parse_args(argv)
     users = [u for u in args.users.split(",") if u]
     looks = training_looks(args.looks)
     print(f"{len(looks)} training looks of {len({look.key.object for look in looks})} objects; "
           f"{args.folds}-fold by object; held-out looks not read")
-    candidates = [Candidate(f, int(t), None if m == "all" else m) for f in args.features.split(",")
-                  for t in args.trees.split(",") for m in args.max_features.split(",")]
+    candidates = [Candidate(f, int(t), None if m == "all" else m, b) for b in args.bases.split(",")
+                  for f in args.features.split(",") for t in args.trees.split(",") for m in args.max_features.split(",")]
     for k in [int(v) for v in args.selections.split(",")]:
         print(f"\nk = {k} selections: top-3 (top-1)")
         print("| candidate | mean | " + " | ".join(users) + " | fit CPU s |")
