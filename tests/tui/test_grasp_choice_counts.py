@@ -1,4 +1,4 @@
-"""The grasp you choose is the grasp that counts: a demonstration ranks with ``pairwise``, stores the
+"""The grasp you choose is the grasp that counts: a demonstration ranks with ``pairwise-geo``, stores the
 choice and retrains at once, records strategy ``preferred`` (switchable in Grasp Selection), and a replay
 on the unperturbed scene executes the chosen grasp; choices of an abandoned demonstration (undone, or
 left without saving) leave the preference store."""
@@ -17,7 +17,7 @@ from tests.tui import doubles
 from tests.tui.helpers import save, screen_name, wait_idle, wait_until
 
 PLUGINS = {"segmenter": "oracle", "sampler": "fake-faces"}
-"""The demonstration's plugins; the ranker is left at the TUI's default (pairwise)."""
+"""The demonstration's plugins; the ranker is left at the TUI's default (pairwise-geo)."""
 
 
 @pytest.fixture
@@ -74,7 +74,7 @@ def test_the_chosen_grasp_is_the_one_replayed(make_app, learning_registry, works
         app = make_app(registry=learning_registry)
         async with app.run_test(size=(150, 48)) as pilot:
             demo_screen, panel = await _grasp_panel(pilot, app, "chosen")
-            assert demo_screen.demo.executor.plugins["ranker"] == "pairwise", "a demonstration ranks with pairwise"
+            assert demo_screen.demo.executor.plugins["ranker"] == "pairwise-geo", "a demonstration ranks with pairwise-geo"
             assert "preferred" in str(panel.query_one("#strategy").render()), "the panel names the replay's strategy"
             await _choose(pilot, app, 3)
             demo = demo_screen.demo
@@ -82,7 +82,8 @@ def test_the_chosen_grasp_is_the_one_replayed(make_app, learning_registry, works
             assert chosen.rank == 3, "candidate 4 was executed in the demonstration"
             out["chosen"] = chosen.grasp
             assert _selections(workspace) == 1, "the choice is stored"
-            assert (workspace / "models" / "pairwise.npz").exists(), "pairwise was retrained at once"
+            assert (workspace / "models" / "pairwise-geo.npz").exists(), "pairwise-geo was retrained at once"
+            assert (workspace / "models" / "pairwise.npz").exists(), "and the paper's pairwise"
             assert demo.retrained and demo.retrained[0].selections == 1
             await pilot.press("p", "enter")  # place at the cursor
             await wait_idle(pilot)
@@ -160,6 +161,7 @@ def test_undoing_the_grasp_takes_its_choice_out_of_the_store(make_app, learning_
             assert [s.action for s in demo_screen.demo.steps] == ["look", "segment"]
             assert _selections(workspace) == 0, "the undone grasp's choice left the store"
             assert not (workspace / "models" / "pairwise.npz").exists(), "no choices left: no model trained on them"
+            assert not (workspace / "models" / "pairwise-geo.npz").exists(), "nor a pairwise-geo model"
 
     asyncio.run(scenario())
 

@@ -1,8 +1,8 @@
 """Demonstrate: a live session with the robot. Look, segment, pick an object, choose among its ranked
 grasps, place it; every action is executed at once and appended to the program being recorded. The
 camera view refreshes after every action without recording anything; ctrl+z takes the last recorded
-step out of the program. A demonstration ranks with ``pairwise`` unless the user picks another ranker;
-each grasp choice is stored and retrains it at once, and the choices of steps that end up in no saved
+step out of the program. A demonstration ranks with ``pairwise-geo`` unless the user picks another
+ranker; each grasp choice is stored and retrains it (and ``pairwise``) at once, and the choices of steps that end up in no saved
 program (undone, or the screen left without saving) are taken back out of the preference store."""
 
 from __future__ import annotations

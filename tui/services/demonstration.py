@@ -9,7 +9,7 @@ Grasping is two calls: :meth:`generate_grasps` proposes ranked candidates (the s
 ``pbd_grasp_selected`` hook), retrains the rankers that learn from it (:mod:`tui.services.learning`) and
 appends both steps, the select-grasp step carrying the demonstrated grasp in the object's frame and the
 strategy its replay will use (:data:`DEFAULT_STRATEGY` unless the user chose another). A demonstration
-ranks with ``pairwise`` unless the user picks another ranker (:data:`DEMONSTRATION_PLUGINS`).
+ranks with ``pairwise-geo`` unless the user picks another ranker (:data:`DEMONSTRATION_PLUGINS`).
 
 The camera view the screen shows is live: after every action :meth:`refresh_view` captures a new
 image without touching the executor's state and without recording a step (a ``look`` step is
@@ -35,9 +35,12 @@ from pbd.state import GraspSet
 from pbd.steps.frame import grasp_in_object_frame
 from tui.services.learning import ChoiceLearning, Retrained
 
-DEMONSTRATION_PLUGINS = {"ranker": "pairwise"}
+DEMONSTRATION_PLUGINS = {"ranker": "pairwise-geo"}
 """Plugins a demonstration uses unless the user picks others (the rest: :class:`pbd.program.PluginChoice`'s
-defaults): the user's choices train ``pairwise`` as they are made."""
+defaults): the user's choices train ``pairwise-geo`` (and the paper's ``pairwise``) as they are made.
+``pairwise-geo`` is the default because it learns a user's preference measurably better on
+``pbd bench learn`` (docs/benchmarks.md: top-3 at least 0.8 after 8 selections on 7 of 8 user and
+object-set cells, against 2 of 8 for ``pairwise``)."""
 
 DEFAULT_STRATEGY = "preferred"
 """The select-grasp strategy a demonstrated grasp step is recorded with: on replay the chosen grasp,
