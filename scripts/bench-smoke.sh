@@ -16,6 +16,7 @@ else
   echo "skipping pbd bench segment --quick and segment-cv --quick: no mOSD dataset (set PBD_MOSD or put shared/ beside the clone)"
 fi
 $pbd bench rank --quick
+$pbd bench retrain --quick
 $pbd bench grasp --quick --out "$out/grasp"
 $pbd bench learn --quick --out "$out/learn"
 $pbd bench replay --quick --out "$out/replay"

@@ -48,7 +48,7 @@ the gripper drawn in **cyan**; the others are **yellow**. `↑`/`↓` or `←`/`
 (or within three cells of) an arrow; `b` goes back to the best, `Enter` selects and executes, `Escape` cancels (nothing is recorded). The table lists each
 candidate's score and its five metrics (lower is better). The "on replay" box says how the saved
 program will choose this grasp when it runs (`preferred`: your grasp first, then the ranker's); `t`
-switches it. Your choice also trains the `pairwise-geo` ranker (the demonstration's default) and the paper's `pairwise` at once.
+switches it. Your choice also trains the `pairwise-geo` and `pairwise` rankers at once.
 
 ## Adapt (the editor)
 Steps on the left, the highlighted step's fields on the right. `i` insert a step after the highlighted
