@@ -41,6 +41,7 @@ from bench.executor import ExecutorSpec, RowWriter, read_rows
 from bench.report import check_settings
 from bench.workers import run_tasks
 from pbd.errors import BenchError
+from pbd.features import GRASP_FEATURE_NAMES
 from pbd.learning import ChoiceLearning
 from pbd.plugin_types import SelectionLearner, SelectionRecord
 from pbd.preferences import WORKSPACE_ENV
@@ -75,11 +76,14 @@ class LearnConfig:
     rig: RigSettings = field(default_factory=RigSettings)
 
     def fingerprint(self) -> dict:
+        """What a rerun into the same folder must share: the settings, the CSV's columns and the grasp
+        features the looks hold (a run made with other features or columns is refused, not mixed in)."""
         rig = asdict(self.rig)
         rig.pop("plugin_modules")
         rig.pop("load_entry_points")
         return json.loads(json.dumps({"seed": self.seed, "objects": self.objects, "test_poses": self.test_poses,
-                                      "demo": list(self.demo), "rig": rig}))
+                                      "demo": list(self.demo), "rig": rig, "fields": list(FIELDS),
+                                      "grasp_features": list(GRASP_FEATURE_NAMES)}))
 
 
 def quick(config: LearnConfig) -> LearnConfig:
