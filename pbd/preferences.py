@@ -142,9 +142,9 @@ def pairwise_rows(object_features: np.ndarray, metrics: np.ndarray, selected: in
 def geometry_pair_vectors(object_features: np.ndarray, metric_differences: np.ndarray,
                           geometry_differences: np.ndarray) -> np.ndarray:
     """(k, 11 + g) pairwise vectors [object features, m_i - m_j, g_i - g_j] of the ``pairwise-geo`` ranker
-    (g = 13 grasp features, 24 values):
-    the paper's 11 values and the difference of the two grasps' geometric features
-    (:func:`pbd.features.grasp_features`). The single definition, for training rows and ranking alike."""
+    (g = 13 grasp features: 24 values): the paper's 11 values and the difference of the two grasps'
+    geometric features (:func:`pbd.features.grasp_features`). The single definition, for training rows
+    and ranking alike."""
     base = pair_vectors(object_features, metric_differences)
     g = np.asarray(geometry_differences, dtype=np.float64)
     g = g.reshape(len(base), -1) if g.size else np.zeros((len(base), 0))
@@ -157,10 +157,10 @@ def _stored_geometry(text: str | None) -> np.ndarray | None:
     if text is None:
         return None
     rows = json.loads(text)
-    if not isinstance(rows, list) or any(not isinstance(r, list) or len(r) != N_GRASP_FEATURES for r in rows):
-        if isinstance(rows, list) and all(isinstance(r, list) for r in rows):
-            return None
+    if not isinstance(rows, list) or not all(isinstance(r, list) for r in rows):
         raise ValueError(f"grasp features are not a list of rows: {text[:60]!r}")
+    if any(len(r) != N_GRASP_FEATURES for r in rows):
+        return None
     return np.asarray(rows, dtype=np.float64).reshape(-1, N_GRASP_FEATURES)
 
 

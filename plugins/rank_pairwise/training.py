@@ -1,7 +1,8 @@
 """Training the pairwise classifier from a preference store, and measuring it by cross-validation.
 
-The classifier is a scikit-learn random forest of 50 trees on the 11-value pairwise vectors (``pairwise``;
-``pairwise-geo``: 20 trees on its 24 values, every column tried at each split), fitted on one core (``n_jobs=1``: the machine is shared). Cross-validation is group k-fold *by selection*: the
+The classifier is a scikit-learn random forest of 50 trees on the 11-value pairwise vectors
+(``pairwise``; ``pairwise-geo``: 20 trees on its 24 values, every column tried at each split), fitted on
+one core (``n_jobs=1``: the machine is shared). Cross-validation is group k-fold *by selection*: the
 2(n-1) rows of one selection are never split between training and test folds, because they are the
 same choice seen from both sides and would leak the answer. The score is pair accuracy: the share of
 held-out rows whose label (is the first grasp the one the user preferred?) is predicted correctly;
