@@ -24,7 +24,8 @@ from bench.report import machine_line
 from pbd.grasp import Grasp
 from pbd.plugin_types import RankingContext, SelectionLearner, SelectionRecord
 from pbd.plugins import default_registry
-from pbd.preferences import PreferenceStore
+from pbd.features import grasp_features
+from pbd.preferences import N_GRASP_FEATURES, PreferenceStore
 from pbd.segment import Segment
 
 TARGET_S = 0.1
@@ -47,15 +48,18 @@ def simulated_choice(features: np.ndarray, metrics: np.ndarray, rng: np.random.G
 
 
 def synthetic_selections(n_selections: int, n_candidates: int, seed: int = 0, n_objects: int = 8):
-    """``n_selections`` SelectionRecords of the simulated user over ``n_objects`` objects."""
+    """``n_selections`` SelectionRecords of the simulated user over ``n_objects`` objects, each with
+    random grasp features (so that ``pairwise-geo`` can be trained and timed too)."""
     rng = np.random.default_rng(seed)
     objects = [synthetic_features(rng) for _ in range(n_objects)]
+    geometry = np.random.default_rng(seed + 7)
     out = []
     for k in range(n_selections):
         o = k % n_objects
         metrics = rng.random((n_candidates, 5))
         out.append(SelectionRecord(objects[o], metrics, simulated_choice(objects[o], metrics, rng),
-                                   {"name": f"synthetic-{o}"}, "bench-synthetic"))
+                                   {"name": f"synthetic-{o}"}, "bench-synthetic",
+                                   grasp_features=geometry.random((n_candidates, N_GRASP_FEATURES))))
     return out
 
 
@@ -65,7 +69,8 @@ def synthetic_context(n_candidates: int, seed: int = 1) -> RankingContext:
     points = rng.uniform([0.6, -0.05, 0.75], [0.7, 0.05, 0.85], size=(500, 3))
     segment = Segment(1, np.arange(len(points)), points, np.full((len(points), 3), 128, dtype=np.uint8))
     grasps = [Grasp(points[rng.integers(len(points))], np.eye(3)) for _ in range(n_candidates)]
-    return RankingContext(grasps, rng.random((n_candidates, 5)), synthetic_features(rng), segment, points)
+    return RankingContext(grasps, rng.random((n_candidates, 5)), synthetic_features(rng), segment, points,
+                          grasp_features=grasp_features(grasps, points))
 
 
 def run(ranker_name: str = "pairwise", candidates: int = 200, repeats: int = 20, selections: int = 200,

@@ -28,13 +28,11 @@ import tempfile
 import time
 from dataclasses import dataclass, replace
 
-import numpy as np
-
 from bench.rank.bench import synthetic_selections
 from bench.report import machine_line
 from pbd.learning import ChoiceLearning
 from pbd.plugins import default_registry
-from pbd.preferences import N_GRASP_FEATURES, WORKSPACE_ENV, PreferenceStore
+from pbd.preferences import WORKSPACE_ENV, PreferenceStore
 
 TARGET_S = 0.5
 """The issue's figure: retraining after one selection in under 0.5 s."""
@@ -55,9 +53,8 @@ class Timing:
 
 
 def _records(n: int, candidates: int, seed: int):
-    rng = np.random.default_rng(seed + 7)
-    return [replace(r, grasp_features=rng.random((candidates, N_GRASP_FEATURES)), program=PROGRAM,
-                    step_id=f"selection-{i}") for i, r in enumerate(synthetic_selections(n, candidates, seed=seed))]
+    return [replace(r, program=PROGRAM, step_id=f"selection-{i}")
+            for i, r in enumerate(synthetic_selections(n, candidates, seed=seed))]
 
 
 def measure_once(registry, n: int, candidates: int, seed: int = 1) -> dict[str, tuple[float, float]]:
