@@ -61,8 +61,9 @@ GEOMETRY = Variant(
                            "pairwise-geo`"),
     n_trees=20, max_features=None)
 """20 trees, every column tried at each split: chosen by grouped cross-validation on the training looks
-of ``pbd bench learn`` (:mod:`bench.learn.cv`; no worse than 50 trees at a column subset, at 2.2 times
-less fitting; docs/benchmarks.md)."""
+of ``pbd bench learn`` (:mod:`bench.learn.cv`; no worse than 50 trees at a column subset and 2.2 times
+cheaper to fit for up to 16 selections; with hundreds of selections trying every column costs more than
+the paper's forest: docs/benchmarks.md)."""
 
 
 def model_path(workspace: str | os.PathLike | None = None, variant: Variant = PAPER) -> Path:
