@@ -135,7 +135,8 @@ class RayExecutor:
         self._signals = _signal_handlers()  # ray.init installs its own SIGTERM handler: put ours back after
         try:
             if self.address is None:
-                ray.init(num_cpus=self.workers, include_dashboard=False, **options)
+                # "local": a new Ray even when one started with `ray start` runs on this machine (it would be joined)
+                ray.init(address="local", num_cpus=self.workers, include_dashboard=False, **options)
                 self.started_ray = True
             else:
                 ray.init(address=self.address, **options)

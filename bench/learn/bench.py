@@ -14,8 +14,8 @@ the same looks; their figures do not depend on k.
 
 Phases: (1) the looks (:mod:`bench.learn.looks`, simulated, in ``jobs`` worker processes, each look
 kept in ``OUT/looks/``); (2) one curve trial per (user, ranker) (:func:`curve_trial`, a module-level
-function of the settings, the trial key and the seed, run through :func:`bench.workers.run_tasks`),
-returning rows that this process alone appends to ``OUT/learning.csv``. A rerun with the same ``OUT``
+function of the settings, the trial key and the seed, on the executor; each worker receives the looks
+once, in its setup, so no worker reads ``OUT``), returning rows that this process alone appends to ``OUT/learning.csv``. A rerun with the same ``OUT``
 reuses every look and skips every (user, ranker) already in the CSV; other settings are refused.
 """
 
@@ -33,11 +33,11 @@ from typing import Callable, Iterator
 import numpy as np
 
 from bench.grasp.sets import Member, load_object_set
-from bench.grasp.trial import Pose, RigSettings, make_registry, stable_seed, training_poses, trial_poses
+from bench.grasp.trial import RigSettings, make_registry, stable_seed, training_poses, trial_poses
 from bench.learn import looks as looks_module
 from bench.learn.looks import LookData, LookKey, load_look, save_look
 from bench.learn.users import USERS
-from bench.executor import ExecutorSpec, RowWriter, read_rows
+from bench.executor import ExecutorSpec, RowWriter, Worker, read_rows, run_trials
 from bench.report import check_settings
 from bench.workers import run_tasks
 from pbd.errors import BenchError
@@ -162,17 +162,17 @@ def score(orders: list[list[int]], choices: list[int]) -> tuple[float, float, in
     return float(np.mean([h[0] for h in hits])), float(np.mean([h[1] for h in hits])), len(hits)
 
 
-def curve_trial(task: dict) -> list[dict]:
-    """One (user, ranker): rows for every k and set. Task: ``settings`` (a dict: ``out``, ``selections``,
-    ``rig``), ``user``, ``ranker``, ``learner`` (bool), ``seed``, ``train`` and ``test`` (look names).
+def curve_trial(looks: dict[str, LookData], task: dict) -> list[dict]:
+    """One (user, ranker): rows for every k and set. ``looks``: the worker's state (:func:`curve_worker`);
+    task: ``settings`` (a dict: ``selections``, ``rig``), ``user``, ``ranker``, ``learner`` (bool),
+    ``seed``, ``train`` and ``test`` (look names).
 
     A learner starts from an empty workspace; each selection is stored through the ``pbd_grasp_selected``
     hook and followed by :meth:`ChoiceLearning.retrain` (timed), as in the TUI; at each k of
     ``selections`` it ranks the held-out looks. A fixed ranker's orders come from the looks."""
     settings, user, name = task["settings"], task["user"], task["ranker"]
-    folder = Path(settings["out"]) / "looks"
-    train = [look for look in (_read(folder, key) for key in task["train"]) if look.choices.get(user, -1) >= 0]
-    test = [_read(folder, key) for key in task["test"]]
+    train = [looks[key] for key in task["train"] if looks[key].choices.get(user, -1) >= 0]
+    test = [looks[key] for key in task["test"]]
     by_set = {s: [look for look in test if look.key.role == s] for s in SETS}
     rows = []
 
@@ -217,27 +217,10 @@ def curve_trial(task: dict) -> list[dict]:
     return rows
 
 
-_CACHE: dict[str, LookData] = {}
-
-
-def _read(folder: Path, name: str) -> LookData:
-    path = str(Path(folder) / name)
-    if path not in _CACHE:
-        key = _key_from_name(folder, name)
-        look = load_look(folder, key)
-        if look is None:
-            raise BenchError(f"look {name} is missing from {folder}; rerun to make it")
-        _CACHE[path] = look
-    return _CACHE[path]
-
-
-def _key_from_name(folder: Path, name: str) -> LookKey:
-    meta = json.loads((Path(folder) / "index.json").read_text())[name]
-    return LookKey(meta["object"], meta["role"], meta["purpose"], _pose(meta["pose"]))
-
-
-def _pose(values: list) -> Pose:
-    return Pose(int(values[0]), float(values[1]), float(values[2]), float(values[3]))
+def curve_worker(looks: dict[str, LookData]) -> dict[str, LookData]:
+    """A curve worker's state: every look of the run, shipped once to each worker in its setup (a
+    worker on another machine cannot read the driver's ``OUT/looks``)."""
+    return looks
 
 
 def _r(value: float, digits: int = 4):
@@ -304,7 +287,7 @@ def run(config: LearnConfig, progress: PhaseProgress = no_progress,
     t0 = time.perf_counter()
     csv_path = out / "learning.csv"
     done = {(r["user"], r["ranker"]) for r in read_rows(csv_path)}
-    settings = {"out": str(out), "selections": sorted(config.selections), "rig": config.rig}
+    settings = {"selections": sorted(config.selections), "rig": config.rig}
     tasks = [{"settings": settings, "user": user, "ranker": name, "learner": name in learners,
               "seed": stable_seed(config.seed, "curve", user, name),
               "train": [k.name for k in train_keys if k.name in looks],
@@ -316,7 +299,8 @@ def run(config: LearnConfig, progress: PhaseProgress = no_progress,
     total = len(config.users) * len(rankers)
     with RowWriter(csv_path, FIELDS) as writer:
         progress("curves", summary.trials_skipped, total)
-        for k, rows in enumerate(run_tasks(curve_trial, tasks, config.jobs, spec=config.executor), start=1):
+        curves = run_trials(curve_trial, tasks, config.jobs, Worker(curve_worker, (looks,)), config.executor)
+        for k, rows in enumerate(curves, start=1):
             writer.write(rows)
             summary.trials_run += 1
             progress("curves", summary.trials_skipped + k, total)

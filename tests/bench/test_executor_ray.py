@@ -33,7 +33,8 @@ def local_ray():
     env = runtime_env()
     env["py_modules"].append(str(Path(tests.__file__).parent))
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=env, configure_logging=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=env,
+             configure_logging=False)  # "local": never a cluster `ray start` left on this machine
     assert {node["NodeManagerAddress"] for node in ray.nodes()} == {"127.0.0.1"}, "expected Ray on loopback only"
     yield
     ray.shutdown()

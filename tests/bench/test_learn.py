@@ -109,11 +109,18 @@ def test_a_look_survives_its_file(synthetic_run):
     assert look is not None and look.choices["top"] >= 0 and len(look.metrics) == 12
 
 
+def _looks(out) -> dict:
+    """The run's looks as a curve worker holds them (read back from their files)."""
+    index = json.loads((out / "looks" / "index.json").read_text())
+    return {name: load_look(out / "looks", LookKey(m["object"], m["role"], m["purpose"], Pose(*m["pose"])))
+            for name, m in index.items()}
+
+
 def test_pairwise_learns_a_top_user_through_the_tui_path(synthetic_run, monkeypatch):
     out, train, test = synthetic_run
     monkeypatch.delenv("PBD_WORKSPACE", raising=False)
-    settings = {"out": str(out), "selections": [1, 8], "rig": RIG}
-    rows = curve_trial({"settings": settings, "user": "top", "ranker": "pairwise", "learner": True, "seed": 0,
+    settings = {"selections": [1, 8], "rig": RIG}
+    rows = curve_trial(_looks(out), {"settings": settings, "user": "top", "ranker": "pairwise", "learner": True, "seed": 0,
                         "train": train, "test": test})
     by = {(r["selections"], r["set"]): r for r in rows}
     assert sorted(by) == sorted((k, s) for k in (1, 8) for s in SETS)
@@ -127,8 +134,8 @@ def test_pairwise_learns_a_top_user_through_the_tui_path(synthetic_run, monkeypa
 
 def test_a_fixed_ranker_is_scored_from_the_looks_alike_for_every_k(synthetic_run):
     out, train, test = synthetic_run
-    settings = {"out": str(out), "selections": [1, 8], "rig": RIG}
-    rows = curve_trial({"settings": settings, "user": "top", "ranker": "random", "learner": False, "seed": 0,
+    settings = {"selections": [1, 8], "rig": RIG}
+    rows = curve_trial(_looks(out), {"settings": settings, "user": "top", "ranker": "random", "learner": False, "seed": 0,
                         "train": train, "test": test})
     trained = [(r["top1"], r["top3"]) for r in rows if r["set"] == "trained"]
     assert len(trained) == 2 and trained[0] == trained[1]
