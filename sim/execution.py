@@ -287,11 +287,16 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
         solutions = 0
         for q_above in kin.solutions(above.position_m, release.rotation, max_count=IK_SOLUTIONS_TRIED):
             solutions += 1
-            # not collision-checked: putting an object down next to another (box-next-to-can) brings the
-            # fingers within millimetres of it; the descent is slow and stops at the first contact
-            lower = planner.line(q_above, release)
+            # the wrist and the rest of the arm must miss everything but the table on the way down (seed 33
+            # of bench run: the wrist came down onto a box beside the target and the arm was pushed
+            # aside); the hand may touch (putting an object down next to another, box-next-to-can, brings
+            # the palm and a finger against it), and so may the object lowered (the descent is slow and
+            # stops at its first contact)
+            table = () if m.world.table is None else (m.world.table.body,)
+            lower = planner.line(q_above, release, margin_m=0.0, ignore=table, with_held=False, hand_free=True)
             if lower is None:
-                reasons.append("no straight descent to the release pose")
+                reasons.append("no straight descent to the release pose on which the wrist and arm miss the "
+                               "other objects")
                 continue
             if planner.collides(q_above, 0.0):
                 reasons.append("the arm or the held object would touch something above the release pose")
@@ -356,13 +361,25 @@ def _retreat_path(m: Manipulator, released: int) -> tuple[str, list[np.ndarray]]
                             margin_m=0.0, ignore=leaving)
         if path is not None:
             return "line", path
+    start = m.arm.q()
     for direction, distance in options[:2]:
         goal = Pose(hand.position_m + distance * direction, hand.rotation)
-        for q in m.kinematics.solutions(goal.position_m, goal.rotation, max_count=IK_SOLUTIONS_TRIED):
-            path = planner.plan(m.arm.q(), q, kind="retreat", margin_m=0.0, leaving=leaving)
+        for q in _goals_near(m.kinematics, goal, start):
+            path = planner.plan(start, q, kind="retreat", margin_m=0.0, leaving=leaving)
             if path is not None:
                 return "path", path
     return None
+
+
+def _goals_near(kin: Kinematics, goal: Pose, start_q: np.ndarray):
+    """IK solutions of ``goal`` for a short move from ``start_q``: the one nearest ``start_q`` first
+    (solved from it, without the pull away from the limits), then the usual distinct ones."""
+    near = kin.solve(goal.position_m, goal.rotation, seed=start_q, restarts=False, centring=False)
+    if near is not None:
+        yield near
+    for q in kin.solutions(goal.position_m, goal.rotation, max_count=IK_SOLUTIONS_TRIED):
+        if near is None or np.abs(q - near).max() > 0.05:
+            yield q
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -181,23 +181,25 @@ class Kinematics:
 
     def solve(
         self, position_m: Sequence[float], rotation: np.ndarray, seed: Sequence[float] | None = None,
-        restarts: bool = True,
+        restarts: bool = True, centring: bool = True,
     ) -> np.ndarray | None:
         """Arm joints putting gripper_link at the pose (within 1 mm and 1 degree), or None.
 
         The first attempt starts from ``seed`` (default :data:`READY_Q`), so consecutive solves along a
         path stay on one branch; with ``restarts`` the fixed seeds and then seeded random ones follow.
-        Continuous joints come back within half a turn of the seed.
+        Continuous joints come back within half a turn of the seed. Without ``centring`` the null-space
+        pull away from the joint limits is left out: the answer is then the solution nearest the seed
+        (a tracking step), which near a limit can be tenths of a radian closer than the centred one.
         """
         target = Pose(np.asarray(position_m, dtype=float), np.asarray(rotation, dtype=float))
         if not self.within_reach(target.position_m, target.rotation):
             return None
         first = np.asarray(READY_Q if seed is None else seed, dtype=float)
-        q = self._iterate(target, first)
+        q = self._iterate(target, first, centring)
         if q is not None or not restarts:
             return q
         for start in self._restart_seeds():
-            q = self._iterate(target, start)
+            q = self._iterate(target, start, centring)
             if q is not None:
                 return _unwrap_towards(q, first, self.continuous)
         return None
@@ -229,7 +231,7 @@ class Kinematics:
         for _ in range(_RANDOM_RESTARTS):
             yield self._rng.uniform(low, high)
 
-    def _iterate(self, target: Pose, start: np.ndarray) -> np.ndarray | None:
+    def _iterate(self, target: Pose, start: np.ndarray, centring: bool = True) -> np.ndarray | None:
         q = np.clip(start, self.lower, self.upper)
         self._set(q)
         zeros = [0.0] * len(self._movable)
@@ -250,7 +252,9 @@ class Kinematics:
             )
             jac = np.vstack([np.asarray(linear), np.asarray(angular)])[:, self._columns]
             pseudo = jac.T @ np.linalg.inv(jac @ jac.T + _DAMPING**2 * np.eye(6))
-            step = pseudo @ error + (np.eye(len(q)) - pseudo @ jac) @ self._centring(q)
+            step = pseudo @ error
+            if centring:
+                step = step + (np.eye(len(q)) - pseudo @ jac) @ self._centring(q)
             largest = np.abs(step).max()
             if largest > _MAX_STEP_RAD:
                 step *= _MAX_STEP_RAD / largest

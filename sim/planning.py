@@ -99,8 +99,9 @@ class Planner:
         self.scene.attach(held, self.world.client, hand, builders.get(held) if held is not None else None, finger_m)
 
     # ----- checks -----
-    def collides(self, q: np.ndarray, margin_m: float, ignore: tuple[int, ...] = (), with_held: bool = True) -> bool:
-        return not self.scene.valid(q, margin_m, ignore, with_held)
+    def collides(self, q: np.ndarray, margin_m: float, ignore: tuple[int, ...] = (), with_held: bool = True,
+                 hand_free: bool = False) -> bool:
+        return not self.scene.valid(q, margin_m, ignore, with_held, hand_free)
 
     def contacts(self, q: np.ndarray, margin_m: float = 0.0, ignore: tuple[int, ...] = ()) -> list[tuple[str, str]]:
         return self.scene.contacts(q, margin_m, ignore)
@@ -108,12 +109,12 @@ class Planner:
     # ----- straight lines -----
     def line(
         self, start_q: np.ndarray, goal: Pose, margin_m: float | None = None, ignore: tuple[int, ...] = (),
-        with_held: bool = True,
+        with_held: bool = True, hand_free: bool = False,
     ) -> list[np.ndarray] | None:
         """IK waypoints of a straight line from the hand pose at ``start_q`` to ``goal``; None when a
         point has no solution, the arm would jump between neighbours, or (with ``margin_m``) a waypoint
         comes closer than that to an obstacle not in ``ignore`` (the held object too unless
-        ``with_held`` is False)."""
+        ``with_held`` is False, the hand's palm and fingers too unless ``hand_free``)."""
         kin = self.kinematics
         start_q = np.asarray(start_q, dtype=float)
         start = kin.forward(start_q)
@@ -124,10 +125,15 @@ class Planner:
         path = [start_q]
         for s in np.linspace(0.0, 1.0, n + 1)[1:]:
             position = start.position_m + s * (goal.position_m - start.position_m)
-            q = kin.solve(position, slerp([s]).as_matrix()[0], seed=path[-1], restarts=False)
+            rotation = slerp([s]).as_matrix()[0]
+            q = kin.solve(position, rotation, seed=path[-1], restarts=False)
+            if q is None or np.abs(q - path[-1]).max() > MAX_WAYPOINT_JUMP_RAD:
+                # near a joint limit the solver's pull away from it can swing the elbow and wrist by
+                # tenths of a radian for a centimetre of hand motion: take the nearest solution instead
+                q = kin.solve(position, rotation, seed=path[-1], restarts=False, centring=False)
             if q is None or np.abs(q - path[-1]).max() > MAX_WAYPOINT_JUMP_RAD:
                 return None
-            if margin_m is not None and self.collides(q, margin_m, ignore, with_held):
+            if margin_m is not None and self.collides(q, margin_m, ignore, with_held, hand_free):
                 return None
             path.append(q)
         return path

@@ -10,8 +10,9 @@ import pytest
 
 from pbd.grasp import Grasp
 from pbd.robot import PlaceTarget
-from sim.execution import Manipulator, execute_grasp, place, plan_carry
-from sim.planning import UPRIGHT_TOLERANCE_RAD, _interpolate
+from sim.execution import Manipulator, _retreat_path, execute_grasp, place, plan_carry
+from sim.fetch_model import ARM_JOINTS, FINGER_JOINTS, FINGER_TRAVEL_M
+from sim.planning import MAX_WAYPOINT_JUMP_RAD, UPRIGHT_TOLERANCE_RAD, _interpolate
 from sim.world import SimWorld
 
 pytestmark = pytest.mark.sim
@@ -125,3 +126,39 @@ def test_plan_carry_names_an_unreachable_place(box_scene):
     assert "has no IK solution" in reason, f"the reason names the release pose, got {reason!r}"
     assert np.allclose(m.arm.q(), before), "nothing moved"
     assert m.arm.planner.scene.held is None, "the planner holds nothing after the check"
+
+
+SEED15_RELEASE_Q = np.array([0.2206, 0.2282, -0.5962, 1.9832, 0.4688, -1.9048, 0.816])
+"""The arm as it let go of the box on seed 15 of ``pbd bench run`` (a side hold put down at
+(0.65, -0.15)): the elbow and the wrist flex within 0.27 rad of their limits."""
+
+
+def test_retreat_near_the_joint_limits_is_a_straight_line():
+    """Seed 15's release, on a fixed scene: the straight retreat exists (the nearest IK solution of
+    each centimetre back), so no joint-space plan is made. Before, the IK's pull away from the limits
+    swung the wrist 0.5 rad in the first centimetre, every line was refused and OMPL spent 0.9 s of CPU
+    per plan on the retreat (two of three not solved)."""
+    with SimWorld() as world:
+        world.add_table()
+        world.add_object("box", "box", (0.6496, -0.1509), yaw_rad=-0.1635)
+        world.settle(0.3)
+        m = Manipulator.attach(world)
+        try:
+            world.set_joint_positions({**dict(zip(ARM_JOINTS, SEED15_RELEASE_Q)),
+                                       **{j: FINGER_TRAVEL_M for j in FINGER_JOINTS}})
+            kin, planner = m.kinematics, m.arm.planner
+            hand = kin.forward(SEED15_RELEASE_Q)
+            first = hand.position_m - 0.01 * hand.rotation[:, 0]
+            centred = kin.solve(first, hand.rotation, seed=SEED15_RELEASE_Q, restarts=False)
+            assert centred is None or np.abs(centred - SEED15_RELEASE_Q).max() > MAX_WAYPOINT_JUMP_RAD, (
+                "precondition: the centred IK step jumps here")
+            plans = len(planner.timings)
+            back = _retreat_path(m, world.object("box").body)
+            assert back is not None and back[0] == "line", f"expected a straight retreat, got {back and back[0]}"
+            assert len(planner.timings) == plans, "no joint-space plan was needed"
+            path = back[1]
+            assert max(np.abs(b - a).max() for a, b in zip(path[:-1], path[1:])) <= MAX_WAYPOINT_JUMP_RAD
+            moved = kin.forward(path[-1]).position_m - hand.position_m
+            assert np.linalg.norm(moved) == pytest.approx(0.10, abs=0.002), "10 cm back along the approach"
+        finally:
+            m.close()
