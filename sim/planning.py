@@ -5,8 +5,9 @@ table, every object's own collision shapes, a held object riding in the hand, an
 body (self-collision). Two kinds of path:
 
 - Joint-space paths (:meth:`Planner.plan`): OMPL's RRTConnect in the seven arm joints, with a
-  validity check at the travel margin (TRAVEL_MARGIN_M; touching-only within 0.3 rad of the start and
-  the goal, which may lie close to what the hand is about to take or has just put down), shortcut and
+  validity check at the travel margin (TRAVEL_MARGIN_M; within 0.3 rad of the start and the goal,
+  which may lie close to what the hand is about to take or has just put down, the margin that end
+  itself keeps: the full one, half, a quarter or touching only), shortcut and
   B-spline smoothed by OMPL's simplifier, then checked again densely (every 0.02 rad) at the touching
   margin. OMPL's seed is set before every plan and the search ends after a number of checks, so a
   problem always gets the same path. With ``upright`` (a held object) every state keeps the hand's vertical within
@@ -38,7 +39,7 @@ MAX_WAYPOINT_JUMP_RAD = 0.25
 TRAVEL_MARGIN_M = 0.02
 """How close the arm may pass to the table and objects during joint-space moves."""
 NEAR_ENDS_RAD = 0.3
-"""Within this (every joint) of a path's start or goal, only touching counts."""
+"""Within this (every joint) of a path's start or goal, the margin is the one that end keeps."""
 LEAVING_RAD = 0.08
 """Within this of the start, an object the hand is leaving (just released) is not an obstacle."""
 CHECK_STEP_RAD = 0.1
@@ -165,13 +166,21 @@ class Planner:
             return None
 
         checks = [0]
+        # near an end the path may come as close to things as that end is, no closer (down to touching);
+        # a path that grazed a can at 0 mm near the pre-grasp hit it in the world (seed 19)
+        start_margin = self._clearance(start_q, margin_m, ignore + leaving)
+        goal_margin = self._clearance(goal_q, margin_m, ignore)
 
         def valid(q: np.ndarray) -> bool:
             checks[0] += 1
-            from_start = np.abs(q - start_q).max()
-            near = min(from_start, np.abs(q - goal_q).max()) < NEAR_ENDS_RAD
+            from_start, from_goal = np.abs(q - start_q).max(), np.abs(q - goal_q).max()
+            local = margin_m
+            if from_start < NEAR_ENDS_RAD:
+                local = min(local, start_margin)
+            if from_goal < NEAR_ENDS_RAD:
+                local = min(local, goal_margin)
             skip = ignore + leaving if from_start < LEAVING_RAD else ignore
-            if not scene.valid(q, 0.0 if near else margin_m, skip):
+            if not scene.valid(q, local, skip):
                 return False
             return vertical is None or self._upright(q, vertical, cos_tolerance)
 
@@ -220,6 +229,14 @@ class Planner:
                    for q in dense[1:-1]):
                 return dense
         return None
+
+    def _clearance(self, q: np.ndarray, margin_m: float, ignore: tuple[int, ...]) -> float:
+        """The largest of ``margin_m``, half and a quarter of it that the arm at ``q`` keeps from every
+        obstacle not in ``ignore``; 0 when it keeps none of them."""
+        for m in (margin_m, margin_m / 2, margin_m / 4):
+            if self.scene.valid(q, m, ignore):
+                return m
+        return 0.0
 
     def _upright(self, q: np.ndarray, vertical: np.ndarray, cos_tolerance: float) -> bool:
         """Whether the hand at ``q`` keeps ``vertical`` (a direction in the hand frame that pointed up

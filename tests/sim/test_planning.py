@@ -12,7 +12,8 @@ from pbd.grasp import Grasp
 from pbd.robot import PlaceTarget
 from sim.execution import Manipulator, _retreat_path, execute_grasp, place, plan_carry
 from sim.fetch_model import ARM_JOINTS, FINGER_JOINTS, FINGER_TRAVEL_M
-from sim.planning import MAX_WAYPOINT_JUMP_RAD, UPRIGHT_TOLERANCE_RAD, _interpolate
+from sim.kinematics import STOW_Q
+from sim.planning import MAX_WAYPOINT_JUMP_RAD, TRAVEL_MARGIN_M, UPRIGHT_TOLERANCE_RAD, _interpolate
 from sim.world import SimWorld
 
 pytestmark = pytest.mark.sim
@@ -160,5 +161,43 @@ def test_retreat_near_the_joint_limits_is_a_straight_line():
             assert max(np.abs(b - a).max() for a, b in zip(path[:-1], path[1:])) <= MAX_WAYPOINT_JUMP_RAD
             moved = kin.forward(path[-1]).position_m - hand.position_m
             assert np.linalg.norm(moved) == pytest.approx(0.10, abs=0.002), "10 cm back along the approach"
+        finally:
+            m.close()
+
+
+SEED19_PREGRASP_Q = np.array([-0.73587, -0.19773, 0.56931, 1.49132, 0.853, 0.98583, 0.5944])
+"""The pre-grasp of the first candidate on seed 19 of ``pbd bench run`` (a side grasp on the box)."""
+
+
+def test_travel_keeps_its_margin_near_a_goal_that_is_clear():
+    """Seed 19's travel from the tucked arm to the pre-grasp, on its scene. The goal is 5 cm clear of
+    everything, so the path keeps the travel margin up to it. Before, the last 0.3 rad to the goal were
+    checked for touching only: the path passed 0 to 7 mm from the can, and in the world (the arm lags
+    the path by a millimetre or two) a finger hit it, the arm shook and the box was knocked over."""
+    with SimWorld() as world:
+        world.add_table()
+        for name, kind, xy, yaw in (("target", "box", (0.6436, 0.1541), -0.2371),
+                                    ("distractor-1", "block", (0.7929, 0.1967), 0.2431),
+                                    ("distractor-2", "can", (0.7556, -0.0469), -0.3652),
+                                    ("distractor-3", "can", (0.5691, 0.2316), -0.0061)):
+            world.add_object(name, kind, xy, yaw_rad=yaw)
+        world.settle(0.3)
+        m = Manipulator.attach(world)
+        try:
+            planner, kin = m.arm.planner, m.kinematics
+            planner.update()
+
+            def clearance(q) -> float:
+                kin.set_joints(q)
+                return min((pt[8] for o in planner.scene.obstacles
+                            for pt in p.getClosestPoints(kin.body, o.body, 0.1, physicsClientId=kin.client)
+                            if pt[3] in planner.scene.arm_links), default=0.1)
+
+            assert clearance(SEED19_PREGRASP_Q) > TRAVEL_MARGIN_M, "precondition: the goal is clear"
+            path = planner.plan(np.array(STOW_Q), SEED19_PREGRASP_Q, kind="travel")
+            assert path is not None
+            closest = min(clearance(q) for q in path[1:-1])
+            # the margin is checked every 0.1 rad while planning, so the dense path may dip a little below it
+            assert closest > TRAVEL_MARGIN_M - 0.005, f"the path came within {closest * 1000:.1f} mm of an object"
         finally:
             m.close()
