@@ -266,11 +266,11 @@ class Interpreter:
 
     def _make_safe(self) -> None:
         try:
-            self.robot.make_safe()
+            undone = self.robot.make_safe()
         except Exception as exc:  # the original failure is what the user must see
             self.emit(Notice("", f"could not make the robot safe: {type(exc).__name__}: {exc}"))
         else:
-            self.emit(Notice("", "robot made safe"))
+            self.emit(Notice("", f"robot not fully safe: {undone}" if undone else "robot made safe"))
 
 
 def _as_step_error(exc: BaseException, step) -> PbdError:

@@ -103,8 +103,11 @@ class Robot(Protocol):
         retreat; success when the object rests within tolerance of ``target.object_position_m``."""
         ...
 
-    def make_safe(self) -> None:
-        """Bring the robot to a safe state after a failure or a stop: open the gripper, stow the arm."""
+    def make_safe(self) -> str | None:
+        """Bring the robot to a safe state after a failure or a stop: open the gripper, stow the arm.
+        None or '' when that was done; otherwise what was left undone, in words for the user (say, the
+        arm had no clear way to its stowed pose and was left where it is): the run reports it as a
+        notice. The arm is never moved without a collision-free path to make it safe."""
         ...
 
 

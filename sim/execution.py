@@ -255,7 +255,7 @@ def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
         if not gripper.let_go(body, release_steps):
             return outcome(False, "release", "the fingers did not open")
     m.held = None
-    back = _retreat_path(m, body)
+    back = retreat_path(m, body)
     if back is None:
         gripper.restore_collisions()
         touching = ", ".join(f"{a} touches {b}" for a, b in planner.contacts(arm.q(), 0.0, ignore=(body,)))
@@ -341,19 +341,23 @@ def _release_poses(target: PlaceTarget, in_hand: np.ndarray) -> list[Pose]:
     return poses
 
 
-def _retreat_path(m: Manipulator, released: int) -> tuple[str, list[np.ndarray]] | None:
-    """A way out of the released object's way, touching nothing else: a straight line back along
-    the approach, else up, else a shorter way back ('line'); when the arm cannot follow a straight
-    line from where it is, a joint-space path to one of those poses ('path'), which may leave the
-    released object only as the line would."""
+def touched_objects(m: Manipulator) -> tuple[int, ...]:
+    """Body ids of the objects the arm touches now, by the planner's copy (call ``planner.update`` first)."""
+    names = {o.name: o.body for o in m.world.objects}
+    return tuple(sorted({names[b] for _, b in m.arm.planner.contacts(m.arm.q(), 0.0) if b in names}))
+
+
+def retreat_path(m: Manipulator, released: int | None) -> tuple[str, list[np.ndarray]] | None:
+    """A way out of the released object's way (or, with None, of whatever the open hand touches),
+    touching nothing else: a straight line back along the approach, else up, else a shorter way back
+    ('line'); when the arm cannot follow a straight line from where it is, a joint-space path to one
+    of those poses ('path'), which may leave the released object only as the line would."""
     hand = m.arm.hand_pose()
     planner = m.arm.planner
     planner.update()
     # what the open hand touches as it lets go (the released object, a neighbour it was put next to)
     # is left behind, not avoided
-    names = {o.name: o.body for o in m.world.objects}
-    touching = {names[b] for _, b in planner.contacts(m.arm.q(), 0.0) if b in names}
-    leaving = tuple(sorted({released} | touching))
+    leaving = tuple(sorted(({released} if released is not None else set()) | set(touched_objects(m))))
     back, up = -hand.rotation[:, 0], np.array([0.0, 0.0, 1.0])
     options = ((back, RETREAT_M), (up, RETREAT_M), (_unit(back + up), RETREAT_M), (back, RETREAT_M / 2))
     for direction, distance in options:

@@ -243,14 +243,6 @@ class Planner:
         at the start) within the tolerance of up."""
         return float((self.kinematics.forward(q).rotation @ vertical)[2]) >= cos_tolerance
 
-    def escape_up(self, start_q: np.ndarray, height_m: float = 0.05) -> list[np.ndarray] | None:
-        """A straight line ``height_m`` up from ``start_q`` touching nothing, when the arm at ``start_q``
-        is closer than TRAVEL_MARGIN_M to something (None when it is clear, or cannot rise)."""
-        if not self.collides(start_q, TRAVEL_MARGIN_M):
-            return None
-        start = self.kinematics.forward(start_q)
-        return self.line(start_q, Pose(start.position_m + [0.0, 0.0, height_m], start.rotation), margin_m=0.0)
-
 
 def _wrapped(delta: np.ndarray, continuous: np.ndarray) -> np.ndarray:
     """``delta`` with continuous joints' entries brought within half a turn."""

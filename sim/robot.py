@@ -19,7 +19,7 @@ from pbd.grasp import Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
 from sim import dry_run
 from sim.camera import DepthNoise, HeadCamera
-from sim.execution import Manipulator, execute_grasp, place, plan_carry
+from sim.execution import CARRY_SPEED_FRACTION, Manipulator, execute_grasp, place, plan_carry, retreat_path, touched_objects
 from sim.fetch_model import ARM_JOINTS
 from sim.ground_truth import scene_summary
 from sim.kinematics import READY_Q, STOW_Q, Pose
@@ -63,7 +63,8 @@ class SimRobot:
     def look(self, target: "str | np.ndarray") -> PointCloud:
         """Point the head at the table's centre ('table') or a base-frame point and capture a cloud.
 
-        An empty arm that is out of its stowed pose is stowed first, so it does not hide the table.
+        An empty arm that is out of its stowed pose is stowed first, so it does not hide the table
+        (MotionError when it cannot be, :meth:`stow`).
         """
         if isinstance(target, str):
             if target != "table":
@@ -77,7 +78,9 @@ class SimRobot:
         else:
             point = np.asarray(target, dtype=float).reshape(3)
         if self.manipulator.held is None and not self._stowed():
-            self.stow()
+            why = self.stow()
+            if why:
+                raise MotionError("look", f"the arm is in the camera's way: {why}")
         return self.camera.look(point)
 
     # ----- arm and gripper -----
@@ -152,34 +155,65 @@ class SimRobot:
         moves), else why not (:func:`sim.execution.plan_carry`)."""
         return plan_carry(self.manipulator, grasp, target)
 
-    def make_safe(self) -> None:
-        """Open the gripper and stow the arm (along a clear route when there is one)."""
+    def make_safe(self) -> str:
+        """Open the gripper and stow the arm along a collision-free path; '' when that was done, else
+        what could not be done (see :meth:`stow`: the arm is then left where it is, holding still,
+        never set in its tucked pose directly)."""
         m = self.manipulator
         if self.planning:
             dry_run.stow(m)
-            return
+            return ""
         m.gripper.open(steps=int(0.5 / self.world.time_step_s))
         m.held = None
-        self.stow()
+        return self.stow()
 
-    def stow(self) -> None:
-        """Bring the arm to its tucked pose: straight up first when it is close to something, then a
-        collision-free path; when there is none (the hand boxed in), the arm is set there directly, as
-        a last resort."""
+    def stow(self) -> str:
+        """Bring the arm to its tucked pose along a collision-free path; '' when it got there, else why
+        not. What the open hand touches (an object it just let go of) is left behind, not avoided.
+        When there is no path from where the arm is, it first backs off in a straight line (up, back
+        along the approach, or both; :func:`sim.execution.retreat_path`) and plans again from there;
+        when there is still none, the arm stays where it is, holding still: setting it in the tucked
+        pose directly would pass it through whatever boxes it in and throw what it touches."""
         m = self.manipulator
         if self.planning:
             self.world.set_joint_positions(dict(zip(ARM_JOINTS, STOW_Q)))
-            return
+            return ""
+        if self._stowed():
+            return ""
         planner = m.arm.planner
         planner.update(held=m.held, hand=m.arm.hand_pose())
-        up = planner.escape_up(m.arm.q())
-        if up is not None:
-            m.arm.run_line(up, MOVE_SPEED_M_S)
-        path = planner.plan(m.arm.q(), np.array(STOW_Q), kind="stow", margin_m=0.01)
-        if path is not None:
-            m.arm.travel(path)
-        else:
-            self.world.set_joint_positions(dict(zip(ARM_JOINTS, STOW_Q)))
+        if self._travel_to_stow(m):
+            return ""
+        backed_off = ""
+        if m.held is None:
+            back = retreat_path(m, None)
+            if back is not None:
+                kind, path = back
+                if kind == "line":
+                    m.arm.run_line(path, MOVE_SPEED_M_S)
+                else:
+                    m.arm.travel(path, speed_fraction=CARRY_SPEED_FRACTION)
+                backed_off = " after backing off"
+                planner.update()
+                if self._travel_to_stow(m):
+                    return ""
+        q = m.arm.q()
+        self.world.hold_joints(dict(zip(ARM_JOINTS, q)))
+        touching = ", ".join(f"{a} touches {b}" for a, b in planner.contacts(q, 0.0))
+        hand = m.arm.hand_pose().position_m
+        return (f"the arm was not stowed: no collision-free path to the tucked pose{backed_off}; it was left "
+                f"where it is, holding still, the hand at ({hand[0]:.2f}, {hand[1]:.2f}, {hand[2]:.2f}) m"
+                + (f" ({touching})" if touching else ""))
+
+    def _travel_to_stow(self, m: Manipulator) -> bool:
+        """Plan from where the arm is to the tucked pose and, when there is a path, follow it; whether
+        the arm is there now."""
+        leaving = _touched(m)
+        path = m.arm.planner.plan(m.arm.q(), np.array(STOW_Q), kind="stow", margin_m=0.01, leaving=leaving)
+        if path is None:
+            return False
+        m.arm.travel(path)
+        return self._stowed()
 
     # ----- records -----
     def motion_timings(self) -> list[dict]:
@@ -194,3 +228,8 @@ class SimRobot:
 
     def _stowed(self) -> bool:
         return bool(np.abs(self.manipulator.arm.q() - np.array(STOW_Q)).max() < _STOWED_RAD)
+
+
+def _touched(m: Manipulator) -> tuple[int, ...]:
+    """The objects an empty hand touches now (left behind by a stow, not avoided); none while it holds."""
+    return () if m.held is not None else touched_objects(m)

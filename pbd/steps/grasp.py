@@ -242,7 +242,7 @@ class Grasping:
             rt.notify(step.id, f"{what} failed at {outcome.stage}: {outcome.message}")
             if candidate.rank == DEMONSTRATED_RANK:
                 demonstrated_note = f"failed at {outcome.stage}"
-            rt.robot.make_safe()
+            rt.make_safe(step.id)
             if grasp_step is not None and len(attempts) < step.max_attempts:
                 grasp_set = self.refresh(grasp_step)
         tried_text = "; ".join(f"{'your demonstrated grasp' if a['rank'] == DEMONSTRATED_RANK else '#%d' % (a['rank'] + 1)}"
@@ -352,7 +352,7 @@ class Grasping:
         rt.state.held = None
         rt.state.unplaceable.setdefault(held.grasp_step, []).append(
             (held.grasp.position_m - grasp_set.segment.center_m, held.grasp.rotation))
-        rt.robot.make_safe()
+        rt.make_safe(step.id)
         if not put_back.success:
             raise StepFailed(step.id, step.action, f"place failed at {outcome.stage}: {outcome.message}; putting "
                                                    f"the object back failed too, at {put_back.stage}: {put_back.message}")

@@ -118,7 +118,7 @@ class ForEach:
                 except RunStopped:
                     raise
                 except PbdError as exc:
-                    rt.robot.make_safe()
+                    rt.make_safe(step.id)
                     rt.state.held = None
                     if step.on_failure == "skip":
                         excluded.append(np.asarray(segment.center_m))

@@ -37,6 +37,13 @@ class Runtime:
         :class:`pbd.errors.PluginFailed` naming the plugin and the method."""
         return call_plugin(kind, name, method, fn, *args, check=check)
 
+    def make_safe(self, step_id: str) -> None:
+        """The robot made safe between attempts of step ``step_id``; what it could not do (the arm left
+        where it was, say) is told as a notice of that step."""
+        undone = self.robot.make_safe()
+        if undone:
+            self.notify(step_id, f"robot not fully safe: {undone}")
+
     def check_stop(self) -> None:
         if self.stop.is_set():
             raise RunStopped()

@@ -67,6 +67,25 @@ def test_failed_grasp_falls_back_to_next_ranked_after_looking_again():
     assert pick.details["grasp"]["rank"] == 1, "the second-ranked candidate should have been used"
 
 
+class UnsafeRobotDouble(RobotDouble):
+    """make_safe cannot stow the arm, and says so (as the simulator does when there is no clear path)."""
+
+    def make_safe(self):
+        super().make_safe()
+        return "the arm was not stowed: no collision-free path to the tucked pose; it was left where it is"
+
+
+def test_what_make_safe_could_not_do_is_told_between_attempts_and_at_the_end():
+    program = pick_and_place()
+    program.steps[3].max_attempts = 2
+    finished, events, _ = run(program, UnsafeRobotDouble(grasp_results=[False, False, False]))
+    assert not finished.success
+    notices = [(e.step_id, e.message) for e in events if isinstance(e, Notice)]
+    unsafe = [(step, m) for step, m in notices if m.startswith("robot not fully safe: the arm was not stowed")]
+    assert [step for step, _ in unsafe] == ["pick", "pick", ""], f"between the attempts and at the end, got {notices}"
+    assert not any(m == "robot made safe" for _, m in notices), "never told it was safe"
+
+
 def test_a_grasp_with_no_motion_plan_costs_no_attempt():
     program = pick_and_place()
     program.steps[3].max_attempts = 1

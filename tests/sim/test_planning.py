@@ -10,7 +10,7 @@ import pytest
 
 from pbd.grasp import Grasp
 from pbd.robot import PlaceTarget
-from sim.execution import Manipulator, _retreat_path, execute_grasp, place, plan_carry
+from sim.execution import Manipulator, retreat_path, execute_grasp, place, plan_carry
 from sim.fetch_model import ARM_JOINTS, FINGER_JOINTS, FINGER_TRAVEL_M
 from sim.kinematics import STOW_Q
 from sim.planning import MAX_WAYPOINT_JUMP_RAD, TRAVEL_MARGIN_M, UPRIGHT_TOLERANCE_RAD, _interpolate
@@ -154,7 +154,7 @@ def test_retreat_near_the_joint_limits_is_a_straight_line():
             assert centred is None or np.abs(centred - SEED15_RELEASE_Q).max() > MAX_WAYPOINT_JUMP_RAD, (
                 "precondition: the centred IK step jumps here")
             plans = len(planner.timings)
-            back = _retreat_path(m, world.object("box").body)
+            back = retreat_path(m, world.object("box").body)
             assert back is not None and back[0] == "line", f"expected a straight retreat, got {back and back[0]}"
             assert len(planner.timings) == plans, "no joint-space plan was needed"
             path = back[1]

@@ -6,10 +6,11 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+import pybullet as p
 import pytest
 
 import pbd
-from pbd.errors import SceneError, UnreachableError
+from pbd.errors import MotionError, SceneError, UnreachableError
 from pbd.plugin_types import GroundTruthRobot, SceneCatalog
 from pbd.plugins import PluginRegistry, make_manager
 from pbd.robot import Robot
@@ -69,7 +70,7 @@ def test_move_arm_and_make_safe(robot):
         assert np.linalg.norm(hand.position_m - [0.6, -0.15, 0.95]) < 0.004
         with pytest.raises(UnreachableError):
             robot.move_arm(np.array([1.3, 0.0, 0.8]), DOWN)
-        robot.make_safe()
+        assert not robot.make_safe(), "made safe: nothing left undone"
         assert np.abs(robot.manipulator.arm.q() - STOW_Q).max() < 0.02, "stowed"
         assert robot.manipulator.gripper.width_m() > 0.09, "open"
 
@@ -90,3 +91,31 @@ def test_scenes_command(capsys):
     assert args.func(args) == 0
     out = capsys.readouterr().out
     assert "tabletop-box" in out and "tabletop-two" in out
+
+
+def test_make_safe_without_a_path_leaves_the_arm_where_it_is(robot):
+    """A static block where the tucked hand would be: there is no path to the stowed pose, before
+    or after backing off, so the arm stays where it is, holding still, and make_safe says so; it is
+    never set in the tucked pose through the block."""
+    world = robot.world
+    with world.saved_state():
+        robot.move_arm(np.array([0.6, -0.15, 0.95]), DOWN)
+        blocker = world.add_object("blocker", "box", (0.05, -0.13, 1.01), size_m=(0.06, 0.06, 0.06), mass_kg=0.0)
+        try:
+            undone = robot.make_safe()
+            arm = robot.manipulator.arm
+            assert undone and "not stowed" in undone and "left where it is" in undone, undone
+            assert "after backing off" in undone, "it backed off and tried again first"
+            assert np.abs(arm.q() - STOW_Q).max() > 0.5, "not stowed"
+            assert robot.manipulator.gripper.width_m() > 0.09, "the gripper was opened"
+            q = arm.q()
+            world.step(240)
+            assert np.abs(arm.q() - q).max() < 0.01, "the arm holds still where it was left"
+            deep = [pt[8] for pt in p.getContactPoints(bodyA=world.robot, bodyB=blocker, physicsClientId=world.client)]
+            assert not deep, f"the arm never passed into the block, contacts {deep}"
+            with pytest.raises(MotionError, match="camera's way"):
+                robot.look("table")
+        finally:
+            p.removeBody(blocker, physicsClientId=world.client)
+            world.objects.pop()
+            world.kinds.pop(blocker)
