@@ -70,7 +70,6 @@ class CollisionScene:
         self.arm_links = set(kin.arm_link_indices())
         self.hand_links = {names[n] for n in _HAND_LINKS if n in names}
         self._finger_links = [names[_FINGER_CHILD[name]] for name in FINGER_JOINTS]
-        self._hand_only = {names["gripper_link"], *self._finger_links}
         self.set_fingers(FINGER_TRAVEL_M)  # an empty hand travels and approaches open
         kin.set_joints(np.array(STOW_Q))
         pb.performCollisionDetection(physicsClientId=kin.client)
@@ -133,14 +132,13 @@ class CollisionScene:
     # ----- checks -----
     def contacts(self, q: Sequence[float], margin_m: float, ignore: Sequence[int] = (),
                  first_only: bool = False, with_held: bool = True,
-                 hand_free: bool = False) -> list[tuple[str, str]]:
+                 fingers_free: bool = False) -> list[tuple[str, str]]:
         """(what, with what) pairs closer than ``margin_m`` at arm joints ``q``; obstacles whose world
         body is in ``ignore`` are skipped. The robot against itself and a held object against the
         robot count when they touch: one collision pass of pybullet over the copy gives those. The arm
         and the held object against the obstacles are closest-point queries up to the margin (the
         collision pass reports touching pairs only). ``with_held=False`` leaves the held object out;
-        ``hand_free`` leaves out the hand (gripper_link and the fingers) against the obstacles (not against
-        the robot)."""
+        ``fingers_free`` leaves out the two fingers against the obstacles (not against the robot)."""
         kin = self.kinematics
         kin.set_joints(np.asarray(q, dtype=float))
         held = self._place_held() if with_held else None
@@ -159,7 +157,7 @@ class CollisionScene:
                     if first_only:
                         return found
         reach = max(margin_m, 1e-9)
-        links = self.arm_links - self._hand_only if hand_free else self.arm_links
+        links = self.arm_links - set(self._finger_links) if fingers_free else self.arm_links
         for obstacle in self.obstacles:
             if obstacle.world_body in ignore:
                 continue
@@ -184,8 +182,8 @@ class CollisionScene:
         return f"body {body}"
 
     def valid(self, q: Sequence[float], margin_m: float, ignore: Sequence[int] = (), with_held: bool = True,
-              hand_free: bool = False) -> bool:
-        return not self.contacts(q, margin_m, ignore, first_only=True, with_held=with_held, hand_free=hand_free)
+              fingers_free: bool = False) -> bool:
+        return not self.contacts(q, margin_m, ignore, first_only=True, with_held=with_held, fingers_free=fingers_free)
 
     def _place_held(self) -> int | None:
         if self.held is None:

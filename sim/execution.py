@@ -287,14 +287,15 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
         solutions = 0
         for q_above in kin.solutions(above.position_m, release.rotation, max_count=IK_SOLUTIONS_TRIED):
             solutions += 1
-            # the wrist and the rest of the arm must miss everything on the way down (seed 33 of bench
-            # run: the wrist came down onto a box beside the target and the arm was pushed aside;
-            # box-by-the-can: the forearm came down onto the table edge); the hand may touch (putting
-            # an object down next to another, box-next-to-can, brings the palm and a finger against it),
-            # and so may the object lowered (the descent is slow and stops at its first contact)
-            lower = planner.line(q_above, release, margin_m=0.0, with_held=False, hand_free=True)
+            # the palm, the wrist and the rest of the arm must miss everything on the way down (seed 33 of
+            # bench run: the wrist came down onto a box beside the target and the arm was pushed aside;
+            # box-by-the-can: the forearm came down onto the table edge, and the palm onto the can, which
+            # pushed back with 500 N and flung the arm); the fingers may touch (putting an object down
+            # next to another brings a finger within millimetres of it), and so may the object lowered
+            # (the descent is slow and stops at its first contact)
+            lower = planner.line(q_above, release, margin_m=0.0, with_held=False, fingers_free=True)
             if lower is None:
-                reasons.append("no straight descent to the release pose on which the wrist and arm miss the "
+                reasons.append("no straight descent to the release pose on which the hand and arm miss the "
                                "table and the other objects")
                 continue
             if planner.collides(q_above, 0.0):

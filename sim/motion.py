@@ -142,6 +142,11 @@ class Arm:
         """
         dt = self.world.time_step_s
         points = np.stack(waypoints)
+        # a continuous joint's value is only defined up to whole turns: a path planned from another
+        # start (a place's descent, planned from the carry's goal, which the planner may have reached
+        # a turn away) is shifted to start where the arm is, or the forearm would be whipped a full turn
+        turns = np.where(self.kinematics.continuous, np.round((self.q() - points[0]) / (2 * np.pi)), 0.0)
+        points = points + 2 * np.pi * turns
         times = np.maximum(np.asarray(segment_s, dtype=float), 1e-9)
         starts = np.concatenate([[0.0], np.cumsum(times)])
         cruise = float(starts[-1])
