@@ -70,6 +70,7 @@ class CollisionScene:
         self.arm_links = set(kin.arm_link_indices())
         self.hand_links = {names[n] for n in _HAND_LINKS if n in names}
         self._finger_links = [names[_FINGER_CHILD[name]] for name in FINGER_JOINTS]
+        self._palm = names["gripper_link"]
         self.set_fingers(FINGER_TRAVEL_M)  # an empty hand travels and approaches open
         kin.set_joints(np.array(STOW_Q))
         pb.performCollisionDetection(physicsClientId=kin.client)
@@ -132,13 +133,15 @@ class CollisionScene:
     # ----- checks -----
     def contacts(self, q: Sequence[float], margin_m: float, ignore: Sequence[int] = (),
                  first_only: bool = False, with_held: bool = True,
-                 fingers_free: bool = False) -> list[tuple[str, str]]:
+                 fingers_free: bool = False, palm_depth_m: float = 0.0) -> list[tuple[str, str]]:
         """(what, with what) pairs closer than ``margin_m`` at arm joints ``q``; obstacles whose world
         body is in ``ignore`` are skipped. The robot against itself and a held object against the
         robot count when they touch: one collision pass of pybullet over the copy gives those. The arm
         and the held object against the obstacles are closest-point queries up to the margin (the
         collision pass reports touching pairs only). ``with_held=False`` leaves the held object out;
-        ``fingers_free`` leaves out the two fingers against the obstacles (not against the robot)."""
+        ``fingers_free`` leaves out the two fingers against the obstacles (not against the robot);
+        with ``palm_depth_m`` the palm (gripper_link) counts against them only when it sinks deeper
+        than that into one."""
         kin = self.kinematics
         kin.set_joints(np.asarray(q, dtype=float))
         held = self._place_held() if with_held else None
@@ -162,7 +165,7 @@ class CollisionScene:
             if obstacle.world_body in ignore:
                 continue
             for pt in pb.getClosestPoints(kin.body, obstacle.body, margin_m, physicsClientId=self.client):
-                if pt[3] in links and pt[8] < reach:
+                if pt[3] in links and pt[8] < (-palm_depth_m if pt[3] == self._palm and palm_depth_m else reach):
                     found.append((self.link_names[pt[3]], obstacle.name))
                     if first_only:
                         return found
@@ -182,8 +185,9 @@ class CollisionScene:
         return f"body {body}"
 
     def valid(self, q: Sequence[float], margin_m: float, ignore: Sequence[int] = (), with_held: bool = True,
-              fingers_free: bool = False) -> bool:
-        return not self.contacts(q, margin_m, ignore, first_only=True, with_held=with_held, fingers_free=fingers_free)
+              fingers_free: bool = False, palm_depth_m: float = 0.0) -> bool:
+        return not self.contacts(q, margin_m, ignore, first_only=True, with_held=with_held, fingers_free=fingers_free,
+                                 palm_depth_m=palm_depth_m)
 
     def _place_held(self) -> int | None:
         if self.held is None:

@@ -51,6 +51,10 @@ CARRY_SPEED_FRACTION = 0.4
 """Share of the joints' speed limits in a joint-space carry (slower than an empty arm, so the object
 does not swing)."""
 RETREAT_M = 0.10
+DESCENT_PALM_DEPTH_M = 0.015
+"""How far the palm may sink into a neighbour of the release spot on the place's descent, by the
+planner's copy (whose links are 3 mm larger than the robot's): 13 mm was put down without harm
+(box-next-to-can, the box beside the can), 40 mm flung the arm (box-by-the-can seed 4)."""
 TILTS_DEG = (15.0, 30.0)
 """Tips of the approach tried when a grasp has no plan as given (see :func:`hand_orientations`)."""
 IK_SOLUTIONS_TRIED = 3
@@ -287,13 +291,16 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
         solutions = 0
         for q_above in kin.solutions(above.position_m, release.rotation, max_count=IK_SOLUTIONS_TRIED):
             solutions += 1
-            # the palm, the wrist and the rest of the arm must miss everything on the way down (seed 33 of
-            # bench run: the wrist came down onto a box beside the target and the arm was pushed aside;
-            # box-by-the-can: the forearm came down onto the table edge, and the palm onto the can, which
-            # pushed back with 500 N and flung the arm); the fingers may touch (putting an object down
-            # next to another brings a finger within millimetres of it), and so may the object lowered
-            # (the descent is slow and stops at its first contact)
-            lower = planner.line(q_above, release, margin_m=0.0, with_held=False, fingers_free=True)
+            # the wrist and the rest of the arm must miss everything on the way down (seed 33 of bench
+            # run: the wrist came down onto a box beside the target and the arm was pushed aside;
+            # box-by-the-can: the forearm came down onto the table edge); the palm may graze a
+            # neighbour by up to DESCENT_PALM_DEPTH_M (box-next-to-can's demonstrated grasp, 13 mm into
+            # the can, placed in the world; box-by-the-can seed 4, 40 mm, was pushed back with 500 N and
+            # the arm was flung); the fingers may touch (putting an object down next to another brings a
+            # finger within millimetres of it), and so may the object lowered (the descent is slow and
+            # stops at its first contact)
+            lower = planner.line(q_above, release, margin_m=0.0, with_held=False, fingers_free=True,
+                                 palm_depth_m=DESCENT_PALM_DEPTH_M)
             if lower is None:
                 reasons.append("no straight descent to the release pose on which the hand and arm miss the "
                                "table and the other objects")

@@ -101,8 +101,8 @@ class Planner:
 
     # ----- checks -----
     def collides(self, q: np.ndarray, margin_m: float, ignore: tuple[int, ...] = (), with_held: bool = True,
-                 fingers_free: bool = False) -> bool:
-        return not self.scene.valid(q, margin_m, ignore, with_held, fingers_free)
+                 fingers_free: bool = False, palm_depth_m: float = 0.0) -> bool:
+        return not self.scene.valid(q, margin_m, ignore, with_held, fingers_free, palm_depth_m)
 
     def contacts(self, q: np.ndarray, margin_m: float = 0.0, ignore: tuple[int, ...] = ()) -> list[tuple[str, str]]:
         return self.scene.contacts(q, margin_m, ignore)
@@ -110,12 +110,13 @@ class Planner:
     # ----- straight lines -----
     def line(
         self, start_q: np.ndarray, goal: Pose, margin_m: float | None = None, ignore: tuple[int, ...] = (),
-        with_held: bool = True, fingers_free: bool = False,
+        with_held: bool = True, fingers_free: bool = False, palm_depth_m: float = 0.0,
     ) -> list[np.ndarray] | None:
         """IK waypoints of a straight line from the hand pose at ``start_q`` to ``goal``; None when a
         point has no solution, the arm would jump between neighbours, or (with ``margin_m``) a waypoint
         comes closer than that to an obstacle not in ``ignore`` (the held object too unless
-        ``with_held`` is False, the fingers too unless ``fingers_free``)."""
+        ``with_held`` is False, the fingers too unless ``fingers_free``; the palm only deeper than
+        ``palm_depth_m``)."""
         kin = self.kinematics
         start_q = np.asarray(start_q, dtype=float)
         start = kin.forward(start_q)
@@ -134,7 +135,7 @@ class Planner:
                 q = kin.solve(position, rotation, seed=path[-1], restarts=False, centring=False)
             if q is None or np.abs(q - path[-1]).max() > MAX_WAYPOINT_JUMP_RAD:
                 return None
-            if margin_m is not None and self.collides(q, margin_m, ignore, with_held, fingers_free):
+            if margin_m is not None and self.collides(q, margin_m, ignore, with_held, fingers_free, palm_depth_m):
                 return None
             path.append(q)
         return path
