@@ -227,7 +227,11 @@ class SimRobot:
         return scene_summary(self.world)
 
     def _stowed(self) -> bool:
-        return bool(np.abs(self.manipulator.arm.q() - np.array(STOW_Q)).max() < _STOWED_RAD)
+        """Whether the arm is in its tucked pose (continuous joints: up to whole turns)."""
+        kin = self.manipulator.kinematics
+        delta = self.manipulator.arm.q() - np.array(STOW_Q)
+        delta[kin.continuous] = (delta[kin.continuous] + np.pi) % (2 * np.pi) - np.pi
+        return bool(np.abs(delta).max() < _STOWED_RAD)
 
 
 def _touched(m: Manipulator) -> tuple[int, ...]:

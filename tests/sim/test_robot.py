@@ -119,3 +119,19 @@ def test_make_safe_without_a_path_leaves_the_arm_where_it_is(robot):
             p.removeBody(blocker, physicsClientId=world.client)
             world.objects.pop()
             world.kinds.pop(blocker)
+
+
+def test_a_path_a_turn_away_in_a_continuous_joint_is_followed_from_where_the_arm_is(robot):
+    """A path whose forearm roll is a whole turn from the arm's (a descent planned from a carry's goal
+    that the planner reached a turn away) is followed without the forearm spinning round."""
+    arm = robot.manipulator.arm
+    with robot.world.saved_state():
+        robot.move_arm(np.array([0.6, -0.15, 0.95]), DOWN)
+        q = arm.q()
+        turned = q.copy()
+        turned[4] += 2 * np.pi
+        step = np.zeros(7)
+        step[4] = 0.1
+        arm.travel([turned, turned + step])
+        assert arm.q()[4] == pytest.approx(q[4] + 0.1, abs=0.02), "the forearm moved 0.1 rad, not a turn"
+        assert np.abs(np.delete(arm.q() - q, 4)).max() < 0.02
