@@ -201,3 +201,20 @@ def test_travel_keeps_its_margin_near_a_goal_that_is_clear():
             assert closest > TRAVEL_MARGIN_M - 0.005, f"the path came within {closest * 1000:.1f} mm of an object"
         finally:
             m.close()
+
+
+def test_fingers_and_palm_allowances_of_a_descent(wall):
+    """What the place's descent may touch: the hand straddling the 10 cm wall, closing along x. A
+    little above its top only the fingers touch its sides; 2 cm lower the palm sits 12 mm into it."""
+    world, m = wall
+    planner, kin = m.arm.planner, m.kinematics
+    planner.update()
+    down = frame((0, 0, -1), (1, 0, 0))
+    above = kin.solve((0.68, 0.0, TABLE_Z + 0.28), down)
+    into = kin.solve((0.68, 0.0, TABLE_Z + 0.26), down)
+    assert above is not None and into is not None
+    assert planner.collides(above, 0.0), "precondition: the fingers touch the wall's sides"
+    assert not planner.collides(above, 0.0, fingers_free=True), "only the fingers touch, and they may"
+    assert planner.collides(into, 0.0, fingers_free=True), "the palm counts"
+    assert not planner.collides(into, 0.0, fingers_free=True, palm_depth_m=0.015), "12 mm is within 15 mm"
+    assert planner.collides(into, 0.0, fingers_free=True, palm_depth_m=0.005), "12 mm is deeper than 5 mm"
