@@ -121,10 +121,10 @@ class SimRobot:
         m = self.manipulator
         m.arm.planner.update(held=m.held, hand=m.arm.hand_pose())
         for q in m.kinematics.solutions(goal.position_m, goal.rotation):
-            if m.arm.planner.approach_from_above(goal, q, m.arm.q()) is not None:
+            if m.arm.planner.plan(m.arm.q(), q, kind="move-arm", upright=m.held is not None) is not None:
                 self.world.set_joint_positions(dict(zip(ARM_JOINTS, q)))
                 return
-        raise UnreachableError("arm target", tuple(goal.position_m), "no IK solution or no route clear of the "
+        raise UnreachableError("arm target", tuple(goal.position_m), "no IK solution or no path clear of the "
                                                                       "table and objects")
 
     def set_gripper(self, open_: bool) -> None:

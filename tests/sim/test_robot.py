@@ -135,3 +135,16 @@ def test_a_path_a_turn_away_in_a_continuous_joint_is_followed_from_where_the_arm
         arm.travel([turned, turned + step])
         assert arm.q()[4] == pytest.approx(q[4] + 0.1, abs=0.02), "the forearm moved 0.1 rad, not a turn"
         assert np.abs(np.delete(arm.q() - q, 4)).max() < 0.02
+
+
+def test_a_dry_run_move_arm_plans_and_restores(robot):
+    """Inside planning_only, move_arm plans the path a real move would take and sets the arm at the
+    goal; an unreachable target is refused the same way; on leaving, the arm is back."""
+    arm = robot.manipulator.arm
+    before = arm.q()
+    with robot.planning_only():
+        robot.move_arm(np.array([0.6, -0.15, 0.95]), DOWN)
+        assert np.linalg.norm(arm.hand_pose().position_m - [0.6, -0.15, 0.95]) < 0.004
+        with pytest.raises(UnreachableError):
+            robot.move_arm(np.array([1.3, 0.0, 0.8]), DOWN)
+    assert np.allclose(arm.q(), before, atol=1e-3), "the dry run left the arm where it was"
