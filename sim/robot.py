@@ -19,7 +19,8 @@ from pbd.grasp import Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
 from sim import dry_run
 from sim.camera import DepthNoise, HeadCamera
-from sim.execution import CARRY_SPEED_FRACTION, Manipulator, execute_grasp, place, plan_carry, retreat_path, touched_objects
+from sim.execution import (CARRY_SPEED_FRACTION, Manipulator, execute_grasp, place, plan_carry, retreat_path,
+                           touched_objects)
 from sim.fetch_model import ARM_JOINTS
 from sim.ground_truth import scene_summary
 from sim.kinematics import READY_Q, STOW_Q, Pose
