@@ -51,6 +51,10 @@ CARRY_SPEED_FRACTION = 0.4
 """Share of the joints' speed limits in a joint-space carry (slower than an empty arm, so the object
 does not swing)."""
 RETREAT_M = 0.10
+DESCENT_PALM_DEPTH_M = 0.015
+"""How far the palm may sink into a neighbour of the release spot on the place's descent, by the
+planner's copy (whose links are 3 mm larger than the robot's): 13 mm was put down without harm
+(box-next-to-can, the box beside the can), 40 mm flung the arm (box-by-the-can seed 4)."""
 TILTS_DEG = (15.0, 30.0)
 """Tips of the approach tried when a grasp has no plan as given (see :func:`hand_orientations`)."""
 IK_SOLUTIONS_TRIED = 3
@@ -255,7 +259,7 @@ def place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
         if not gripper.let_go(body, release_steps):
             return outcome(False, "release", "the fingers did not open")
     m.held = None
-    back = _retreat_path(m, body)
+    back = retreat_path(m, body)
     if back is None:
         gripper.restore_collisions()
         touching = ", ".join(f"{a} touches {b}" for a, b in planner.contacts(arm.q(), 0.0, ignore=(body,)))
@@ -287,11 +291,19 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
         solutions = 0
         for q_above in kin.solutions(above.position_m, release.rotation, max_count=IK_SOLUTIONS_TRIED):
             solutions += 1
-            # not collision-checked: putting an object down next to another (box-next-to-can) brings the
-            # fingers within millimetres of it; the descent is slow and stops at the first contact
-            lower = planner.line(q_above, release)
+            # the wrist and the rest of the arm must miss everything on the way down (seed 33 of bench
+            # run: the wrist came down onto a box beside the target and the arm was pushed aside;
+            # box-by-the-can: the forearm came down onto the table edge); the palm may graze a
+            # neighbour by up to DESCENT_PALM_DEPTH_M (box-next-to-can's demonstrated grasp, 13 mm into
+            # the can, placed in the world; box-by-the-can seed 4, 40 mm, was pushed back with 500 N and
+            # the arm was flung); the fingers may touch (putting an object down next to another brings a
+            # finger within millimetres of it), and so may the object lowered (the descent is slow and
+            # stops at its first contact)
+            lower = planner.line(q_above, release, margin_m=0.0, with_held=False, fingers_free=True,
+                                 palm_depth_m=DESCENT_PALM_DEPTH_M)
             if lower is None:
-                reasons.append("no straight descent to the release pose")
+                reasons.append("no straight descent to the release pose on which the hand and arm miss the "
+                               "table and the other objects")
                 continue
             if planner.collides(q_above, 0.0):
                 reasons.append("the arm or the held object would touch something above the release pose")
@@ -336,19 +348,23 @@ def _release_poses(target: PlaceTarget, in_hand: np.ndarray) -> list[Pose]:
     return poses
 
 
-def _retreat_path(m: Manipulator, released: int) -> tuple[str, list[np.ndarray]] | None:
-    """A way out of the released object's way, touching nothing else: a straight line back along
-    the approach, else up, else a shorter way back ('line'); when the arm cannot follow a straight
-    line from where it is, a joint-space path to one of those poses ('path'), which may leave the
-    released object only as the line would."""
+def touched_objects(m: Manipulator) -> tuple[int, ...]:
+    """Body ids of the objects the arm touches now, by the planner's copy (call ``planner.update`` first)."""
+    names = {o.name: o.body for o in m.world.objects}
+    return tuple(sorted({names[b] for _, b in m.arm.planner.contacts(m.arm.q(), 0.0) if b in names}))
+
+
+def retreat_path(m: Manipulator, released: int | None) -> tuple[str, list[np.ndarray]] | None:
+    """A way out of the released object's way (or, with None, of whatever the open hand touches),
+    touching nothing else: a straight line back along the approach, else up, else a shorter way back
+    ('line'); when the arm cannot follow a straight line from where it is, a joint-space path to one
+    of those poses ('path'), which may leave the released object only as the line would."""
     hand = m.arm.hand_pose()
     planner = m.arm.planner
     planner.update()
     # what the open hand touches as it lets go (the released object, a neighbour it was put next to)
     # is left behind, not avoided
-    names = {o.name: o.body for o in m.world.objects}
-    touching = {names[b] for _, b in planner.contacts(m.arm.q(), 0.0) if b in names}
-    leaving = tuple(sorted({released} | touching))
+    leaving = tuple(sorted(({released} if released is not None else set()) | set(touched_objects(m))))
     back, up = -hand.rotation[:, 0], np.array([0.0, 0.0, 1.0])
     options = ((back, RETREAT_M), (up, RETREAT_M), (_unit(back + up), RETREAT_M), (back, RETREAT_M / 2))
     for direction, distance in options:
@@ -356,13 +372,25 @@ def _retreat_path(m: Manipulator, released: int) -> tuple[str, list[np.ndarray]]
                             margin_m=0.0, ignore=leaving)
         if path is not None:
             return "line", path
+    start = m.arm.q()
     for direction, distance in options[:2]:
         goal = Pose(hand.position_m + distance * direction, hand.rotation)
-        for q in m.kinematics.solutions(goal.position_m, goal.rotation, max_count=IK_SOLUTIONS_TRIED):
-            path = planner.plan(m.arm.q(), q, kind="retreat", margin_m=0.0, leaving=leaving)
+        for q in _goals_near(m.kinematics, goal, start):
+            path = planner.plan(start, q, kind="retreat", margin_m=0.0, leaving=leaving)
             if path is not None:
                 return "path", path
     return None
+
+
+def _goals_near(kin: Kinematics, goal: Pose, start_q: np.ndarray):
+    """IK solutions of ``goal`` for a short move from ``start_q``: the one nearest ``start_q`` first
+    (solved from it, without the pull away from the limits), then the usual distinct ones."""
+    near = kin.solve(goal.position_m, goal.rotation, seed=start_q, restarts=False, centring=False)
+    if near is not None:
+        yield near
+    for q in kin.solutions(goal.position_m, goal.rotation, max_count=IK_SOLUTIONS_TRIED):
+        if near is None or np.abs(q - near).max() > 0.05:
+            yield q
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -5,8 +5,9 @@ table, every object's own collision shapes, a held object riding in the hand, an
 body (self-collision). Two kinds of path:
 
 - Joint-space paths (:meth:`Planner.plan`): OMPL's RRTConnect in the seven arm joints, with a
-  validity check at the travel margin (TRAVEL_MARGIN_M; touching-only within 0.3 rad of the start and
-  the goal, which may lie close to what the hand is about to take or has just put down), shortcut and
+  validity check at the travel margin (TRAVEL_MARGIN_M; within 0.3 rad of the start and the goal,
+  which may lie close to what the hand is about to take or has just put down, the margin that end
+  itself keeps: the full one, half, a quarter or touching only), shortcut and
   B-spline smoothed by OMPL's simplifier, then checked again densely (every 0.02 rad) at the touching
   margin. OMPL's seed is set before every plan and the search ends after a number of checks, so a
   problem always gets the same path. With ``upright`` (a held object) every state keeps the hand's vertical within
@@ -38,7 +39,7 @@ MAX_WAYPOINT_JUMP_RAD = 0.25
 TRAVEL_MARGIN_M = 0.02
 """How close the arm may pass to the table and objects during joint-space moves."""
 NEAR_ENDS_RAD = 0.3
-"""Within this (every joint) of a path's start or goal, only touching counts."""
+"""Within this (every joint) of a path's start or goal, the margin is the one that end keeps."""
 LEAVING_RAD = 0.08
 """Within this of the start, an object the hand is leaving (just released) is not an obstacle."""
 CHECK_STEP_RAD = 0.1
@@ -99,8 +100,9 @@ class Planner:
         self.scene.attach(held, self.world.client, hand, builders.get(held) if held is not None else None, finger_m)
 
     # ----- checks -----
-    def collides(self, q: np.ndarray, margin_m: float, ignore: tuple[int, ...] = (), with_held: bool = True) -> bool:
-        return not self.scene.valid(q, margin_m, ignore, with_held)
+    def collides(self, q: np.ndarray, margin_m: float, ignore: tuple[int, ...] = (), with_held: bool = True,
+                 fingers_free: bool = False, palm_depth_m: float = 0.0) -> bool:
+        return not self.scene.valid(q, margin_m, ignore, with_held, fingers_free, palm_depth_m)
 
     def contacts(self, q: np.ndarray, margin_m: float = 0.0, ignore: tuple[int, ...] = ()) -> list[tuple[str, str]]:
         return self.scene.contacts(q, margin_m, ignore)
@@ -108,12 +110,13 @@ class Planner:
     # ----- straight lines -----
     def line(
         self, start_q: np.ndarray, goal: Pose, margin_m: float | None = None, ignore: tuple[int, ...] = (),
-        with_held: bool = True,
+        with_held: bool = True, fingers_free: bool = False, palm_depth_m: float = 0.0,
     ) -> list[np.ndarray] | None:
         """IK waypoints of a straight line from the hand pose at ``start_q`` to ``goal``; None when a
         point has no solution, the arm would jump between neighbours, or (with ``margin_m``) a waypoint
         comes closer than that to an obstacle not in ``ignore`` (the held object too unless
-        ``with_held`` is False)."""
+        ``with_held`` is False, the fingers too unless ``fingers_free``; the palm only deeper than
+        ``palm_depth_m``)."""
         kin = self.kinematics
         start_q = np.asarray(start_q, dtype=float)
         start = kin.forward(start_q)
@@ -124,10 +127,15 @@ class Planner:
         path = [start_q]
         for s in np.linspace(0.0, 1.0, n + 1)[1:]:
             position = start.position_m + s * (goal.position_m - start.position_m)
-            q = kin.solve(position, slerp([s]).as_matrix()[0], seed=path[-1], restarts=False)
+            rotation = slerp([s]).as_matrix()[0]
+            q = kin.solve(position, rotation, seed=path[-1], restarts=False)
+            if q is None or np.abs(q - path[-1]).max() > MAX_WAYPOINT_JUMP_RAD:
+                # near a joint limit the solver's pull away from it can swing the elbow and wrist by
+                # tenths of a radian for a centimetre of hand motion: take the nearest solution instead
+                q = kin.solve(position, rotation, seed=path[-1], restarts=False, centring=False)
             if q is None or np.abs(q - path[-1]).max() > MAX_WAYPOINT_JUMP_RAD:
                 return None
-            if margin_m is not None and self.collides(q, margin_m, ignore, with_held):
+            if margin_m is not None and self.collides(q, margin_m, ignore, with_held, fingers_free, palm_depth_m):
                 return None
             path.append(q)
         return path
@@ -159,13 +167,21 @@ class Planner:
             return None
 
         checks = [0]
+        # near an end the path may come as close to things as that end is, no closer (down to touching);
+        # a path that grazed a can at 0 mm near the pre-grasp hit it in the world (seed 19)
+        start_margin = self._clearance(start_q, margin_m, ignore + leaving)
+        goal_margin = self._clearance(goal_q, margin_m, ignore)
 
         def valid(q: np.ndarray) -> bool:
             checks[0] += 1
-            from_start = np.abs(q - start_q).max()
-            near = min(from_start, np.abs(q - goal_q).max()) < NEAR_ENDS_RAD
+            from_start, from_goal = np.abs(q - start_q).max(), np.abs(q - goal_q).max()
+            local = margin_m
+            if from_start < NEAR_ENDS_RAD:
+                local = min(local, start_margin)
+            if from_goal < NEAR_ENDS_RAD:
+                local = min(local, goal_margin)
             skip = ignore + leaving if from_start < LEAVING_RAD else ignore
-            if not scene.valid(q, 0.0 if near else margin_m, skip):
+            if not scene.valid(q, local, skip):
                 return False
             return vertical is None or self._upright(q, vertical, cos_tolerance)
 
@@ -215,18 +231,18 @@ class Planner:
                 return dense
         return None
 
+    def _clearance(self, q: np.ndarray, margin_m: float, ignore: tuple[int, ...]) -> float:
+        """The largest of ``margin_m``, half and a quarter of it that the arm at ``q`` keeps from every
+        obstacle not in ``ignore``; 0 when it keeps none of them."""
+        for m in (margin_m, margin_m / 2, margin_m / 4):
+            if self.scene.valid(q, m, ignore):
+                return m
+        return 0.0
+
     def _upright(self, q: np.ndarray, vertical: np.ndarray, cos_tolerance: float) -> bool:
         """Whether the hand at ``q`` keeps ``vertical`` (a direction in the hand frame that pointed up
         at the start) within the tolerance of up."""
         return float((self.kinematics.forward(q).rotation @ vertical)[2]) >= cos_tolerance
-
-    def escape_up(self, start_q: np.ndarray, height_m: float = 0.05) -> list[np.ndarray] | None:
-        """A straight line ``height_m`` up from ``start_q`` touching nothing, when the arm at ``start_q``
-        is closer than TRAVEL_MARGIN_M to something (None when it is clear, or cannot rise)."""
-        if not self.collides(start_q, TRAVEL_MARGIN_M):
-            return None
-        start = self.kinematics.forward(start_q)
-        return self.line(start_q, Pose(start.position_m + [0.0, 0.0, height_m], start.rotation), margin_m=0.0)
 
 
 def _wrapped(delta: np.ndarray, continuous: np.ndarray) -> np.ndarray:
