@@ -38,7 +38,7 @@ SOURCES = sorted((ROOT / "tests" / "core" / "fixtures" / "valid").glob("*.yaml")
 TEXTS = [p.read_text() for p in SOURCES]
 DATA = [yaml.safe_load(t) for t in TEXTS]
 SECONDS = 2.0
-"""The most one validation may take."""
+"""The most CPU time one validation may take (CPU time: a loaded machine does not fail the test)."""
 EXAMPLES = int(os.environ.get("PBD_FUZZ_EXAMPLES", "150"))
 """Examples per fuzz test; set PBD_FUZZ_EXAMPLES higher for a longer hunt."""
 FUZZ = settings(
@@ -85,7 +85,7 @@ def _replace(data: Any, path: tuple, value: Any) -> Any:
 
 def _check(text: str) -> None:
     """The property: a Program or located program errors only, within SECONDS."""
-    start = time.perf_counter()
+    start = time.process_time()
     try:
         program = parse_program(text, file="fuzz.yaml")
     except ProgramValidationError as exc:
@@ -101,7 +101,7 @@ def _check(text: str) -> None:
         assert not list(limit_problems(program)), "expected a loaded program to hold only values in their limits"
         for number in _numbers(program.model_dump()):
             assert math.isfinite(number), f"expected only finite numbers in a loaded program, got {number}"
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     assert elapsed < SECONDS, f"expected validation within {SECONDS} s, took {elapsed:.2f} s for:\n{text[:500]}"
 
 

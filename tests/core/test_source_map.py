@@ -10,13 +10,14 @@ from pbd.errors import ProgramError
 from pbd.source_map import MAX_NODES, MAX_ALIAS_NODES, MAX_DEPTH, read_yaml
 
 SECONDS = 2.0
-"""The most any of these files may take to be refused (they take milliseconds)."""
+"""The most CPU time any of these files may take to be refused (they take milliseconds); CPU time, so that
+a loaded machine does not fail the test."""
 
 
 def _refused(text: str) -> ProgramError:
-    start = time.perf_counter()
+    start = time.process_time()
     data, _, problems = read_yaml(text, "f.yaml")
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     assert elapsed < SECONDS, f"expected the file refused within {SECONDS} s, took {elapsed:.2f} s"
     assert data is None and len(problems) == 1, f"expected no data and one problem, got {problems}"
     return problems[0][1]
@@ -40,9 +41,9 @@ def test_a_merge_key_bomb_is_refused_quickly():
     lines = ["m0: &m0 {a: 1, b: 2}"]
     lines += [f"m{i}: &m{i} {{<<: [*m{i - 1}, *m{i - 1}], k{i}: {i}}}" for i in range(1, 40)]
     text = "\n".join(lines) + "\n"
-    start = time.perf_counter()
+    start = time.process_time()
     data, _, problems = read_yaml(text, "f.yaml")
-    assert time.perf_counter() - start < SECONDS, "expected merges of one mapping to be resolved once"
+    assert time.process_time() - start < SECONDS, "expected merges of one mapping to be resolved once"
     if data is None:
         assert "repeat more than" in problems[0][1].problem, problems
     else:
