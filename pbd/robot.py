@@ -71,6 +71,10 @@ class PlaceTarget:
     """(3, 3) gripper_link rotation at release."""
     tolerance_m: float = 0.03
     """Horizontal distance within which the place counts as a success."""
+    yaw_free: bool = False
+    """The object's turn about the vertical does not matter (the place step gives no ``yaw_rad``): when
+    the hand pose as given has no route, the backend may turn it about the vertical through
+    ``object_position_m`` (the object lands upright on the same spot, turned)."""
 
 
 @runtime_checkable

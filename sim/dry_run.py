@@ -29,6 +29,7 @@ from typing import Iterator
 import numpy as np
 import pybullet as pb
 
+from pbd.geometry import matrix_from_quaternion, quaternion_from_matrix
 from pbd.grasp import Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
 from sim.execution import LIFT_M, Manipulator, _aabb, _object_near, _plan_place, plan_grasp
@@ -82,9 +83,16 @@ def pretend_place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
         planner.update()
     if isinstance(plan, str):
         return PlaceOutcome(False, "ik", plan, data={"planned": False})
+    # the release pose chosen may be the one asked for turned about the vertical (a yaw-free target):
+    # the object then lands turned the same way
+    _, _, release = plan
+    turn = release.rotation @ (np.asarray(target.hand_rotation, dtype=float) @ m.in_hand).T
+    position, orientation = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)
+    turned = quaternion_from_matrix(turn @ matrix_from_quaternion(np.asarray(orientation)))
+    pb.resetBasePositionAndOrientation(body, position, turned.tolist(), physicsClientId=world.client)
+    orientation = turned.tolist()
     lo, hi = _aabb(world, body)
     bottom = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
-    position, orientation = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)
     rest = np.asarray(target.object_position_m, dtype=float)
     moved = np.asarray(position) + (rest - bottom)
     pb.resetBasePositionAndOrientation(body, moved.tolist(), orientation, physicsClientId=world.client)

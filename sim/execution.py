@@ -8,8 +8,10 @@ was stopped by a collision), close with limited force ('close': something must b
 fingers), lift 0.12 m ('lift') and hold for a second ('hold'). It succeeds when the object is at least
 5 cm above where it rested and both fingers still touch it.
 
-A place: carry the held object to a hover pose above the release pose, descend slowly until the object
-touches something or the hand reaches the release pose ('lower'), open ('release'; a pad sunk into
+A place: plan first (stage 'ik': no IK solution above the release pose, no straight descent that keeps
+the arm off the table and fixtures such as a tray's walls, or no upright carry), carry the held object
+to a hover pose above the release pose, descend slowly until the object touches something or the hand
+reaches the release pose ('lower'), open ('release'; a pad sunk into
 the object is let go of with finger collisions off, noted as ``data['unjammed']``), back off 0.1 m
 along the approach ('retreat'), let things settle ('settle'); it succeeds when the object's bottom
 centre rests within ``target.tolerance_m`` horizontally of ``target.object_position_m``.
@@ -26,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as pb
 
-from pbd.geometry import rotation_y
+from pbd.geometry import rotation_y, rotation_z
 from pbd.grasp import FETCH_GRIPPER, Grasp
 from pbd.robot import GraspOutcome, GraspStage, PlaceOutcome, PlaceStage, PlaceTarget
 from sim.fetch_model import FINGER_TRAVEL_M, TORSO_JOINT
@@ -56,6 +58,8 @@ TILTS_DEG = (15.0, 30.0)
 IK_SOLUTIONS_TRIED = 3
 """Different arm configurations tried for a pre-grasp or release pose before giving up."""
 SETTLE_S = 0.5
+YAW_TURNS_DEG = (45.0, -45.0, 90.0, -90.0, 135.0, -135.0, 180.0)
+"""Turns about the vertical tried for a release pose whose yaw is free, after the pose as held."""
 _FLIP = np.diag([1.0, -1.0, -1.0])
 """Half a turn about the approach axis."""
 
@@ -287,11 +291,17 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
         solutions = 0
         for q_above in kin.solutions(above.position_m, release.rotation, max_count=IK_SOLUTIONS_TRIED):
             solutions += 1
-            # not collision-checked: putting an object down next to another (box-next-to-can) brings the
-            # fingers within millimetres of it; the descent is slow and stops at the first contact
+            # checked against the table and fixtures only: putting an object down next to another
+            # (box-next-to-can) brings the fingers within millimetres of it, and the descent is slow and
+            # stops at the held object's first contact; but a wrist coming down on a tray's wall does not
+            # touch the held object, so the descent would stop short of the release pose ('lower')
             lower = planner.line(q_above, release)
             if lower is None:
                 reasons.append("no straight descent to the release pose")
+                continue
+            blocked = _descent_blocked(m, lower, target)
+            if blocked:
+                reasons.append(f"the descent to the release pose would bring {blocked}")
                 continue
             if planner.collides(q_above, 0.0):
                 reasons.append("the arm or the held object would touch something above the release pose")
@@ -304,6 +314,31 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
         if solutions == 0:
             reasons.append(f"the hand pose above the release ({_format_m(above.position_m)}) has no IK solution")
     return "; ".join(dict.fromkeys(reasons)) or "no release pose to try"
+
+
+SUPPORT_ZONE_M = 0.02
+"""In the last this much of a descent (the held object's bottom this close above the target) the held
+object may touch a fixture: it is coming down onto it (a tray's floor)."""
+
+
+def _descent_blocked(m: Manipulator, lower: list[np.ndarray], target: PlaceTarget) -> str:
+    """'' when the descent ``lower`` keeps the arm off the table and the fixtures (static bodies such
+    as a tray) and the held object off the fixtures until it reaches the support zone, else what would
+    touch what. Movable objects are not checked (see :func:`_plan_place`)."""
+    scene = m.arm.planner.scene
+    kinds = m.world.kinds
+    movable = tuple(o.body for o in m.world.objects if not (o.body in kinds and kinds[o.body].static))
+    floor_z = float(np.asarray(target.object_position_m)[2]) + SUPPORT_ZONE_M
+    for q in lower[1:]:
+        hits = scene.contacts(q, 0.0, ignore=movable, first_only=True, with_held=False)
+        if not hits and scene.held is not None:
+            low = scene.held_lowest_z(q)
+            if low is not None and low > floor_z:
+                hits = [h for h in scene.contacts(q, 0.0, ignore=movable) if h[0] == "held object"][:1]
+        if hits:
+            what, other = hits[0]
+            return f"{'the held object' if what == 'held object' else 'the ' + what} against {other}"
+    return ""
 
 
 def _closing_half_width_m(world: SimWorld, body: int, hand: Pose) -> float:
@@ -325,14 +360,19 @@ def _release_poses(target: PlaceTarget, in_hand: np.ndarray) -> list[Pose]:
     the object comes down the way the caller expects; and when the approach is near vertical, the same
     turned half a turn about it: the object then stays upright and lands on the same spot (the hand
     moves to keep it there). A turn about a tilted approach would put the object down upside down, so
-    it is not offered."""
+    it is not offered. When the target's yaw is free, then the same turned about the vertical through
+    the target spot by each of YAW_TURNS_DEG: the object lands upright on the spot, turned."""
     rotation = np.asarray(target.hand_rotation, dtype=float) @ in_hand
     hand = np.asarray(target.hand_position_m, dtype=float)
+    spot = np.asarray(target.object_position_m, dtype=float)
     poses = [Pose(hand, rotation)]
     if abs(rotation[2, 0]) > 0.97:
         turn = rotation @ _FLIP @ rotation.T
-        spot = np.asarray(target.object_position_m, dtype=float)
         poses.append(Pose(spot - turn @ (spot - hand), rotation @ _FLIP))
+    if target.yaw_free:
+        for degrees in YAW_TURNS_DEG:
+            turn = rotation_z(np.radians(degrees))
+            poses.append(Pose(spot + turn @ (hand - spot), turn @ rotation))
     return poses
 
 

@@ -34,11 +34,13 @@ def held_object(grasp: Grasp, segment: Segment, state: RunState, step_id: str) -
 
 def release_pose(object_position_m: np.ndarray, held: Held, yaw_rad: float | None) -> PlaceTarget:
     """The hand pose that puts the held object's box bottom at ``object_position_m``, released
-    PLACE_CLEARANCE_M above it; ``yaw_rad`` (None: as held) turns the hand's approach to that heading."""
+    PLACE_CLEARANCE_M above it; ``yaw_rad`` (None: as held) turns the hand's approach to that heading.
+    Without ``yaw_rad`` the target is ``yaw_free``: the backend may turn the hand about the vertical
+    when the pose as held has no route (say, a side grasp whose wrist would come down on a tray's wall)."""
     turn = rotation_z(yaw_rad - _yaw(held.grasp.rotation)) if yaw_rad is not None else np.eye(3)
     hand_offset = held.grasp.position_m - held.object_bottom_m
     hand_position = object_position_m + turn @ hand_offset + np.array([0.0, 0.0, PLACE_CLEARANCE_M])
-    return PlaceTarget(object_position_m, hand_position, turn @ held.grasp.rotation)
+    return PlaceTarget(object_position_m, hand_position, turn @ held.grasp.rotation, yaw_free=yaw_rad is None)
 
 
 def put_back_pose(held: Held) -> PlaceTarget:
