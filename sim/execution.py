@@ -157,6 +157,8 @@ def plan_grasp(m: Manipulator, grasp: Grasp) -> GraspPlan | str:
             if travel is None:
                 reasons.append("no collision-free path to the pre-grasp")
                 continue
+            approach = _continuing(approach, travel[-1])
+            lift = _continuing(lift, approach[-1])
             return GraspPlan(travel, approach, lift, pre, pose, target, tilt)
         if solutions == 0:
             reasons.append("the pre-grasp pose has no IK solution")
@@ -310,7 +312,7 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
             if carry is None:
                 reasons.append("no collision-free upright carry to above the release pose")
                 continue
-            return carry, lower, release
+            return carry, _continuing(lower, carry[-1]), release
         if solutions == 0:
             reasons.append(f"the hand pose above the release ({_format_m(above.position_m)}) has no IK solution")
     return "; ".join(dict.fromkeys(reasons)) or "no release pose to try"
@@ -339,6 +341,19 @@ def _descent_blocked(m: Manipulator, lower: list[np.ndarray], target: PlaceTarge
             what, other = hits[0]
             return f"{'the held object' if what == 'held object' else 'the ' + what} against {other}"
     return ""
+
+
+def _continuing(line: list[np.ndarray], end_q: np.ndarray) -> list[np.ndarray]:
+    """Straight-line waypoints ``line`` moved by whole turns of the continuous joints so that they
+    start at ``end_q``, where the joint-space path before them ends. The planner heads for the nearest
+    equivalent of the goal it is given (:meth:`sim.planning.Planner.plan`), which may lie a turn away
+    from the IK solution the line was computed from; run as computed, the line would make the arm
+    spin that joint a full turn at the start of a descent (flinging the held object off the table)."""
+    offset = np.asarray(end_q, dtype=float) - line[0]
+    turns = np.round(offset / (2 * np.pi))
+    if not np.allclose(offset, turns * 2 * np.pi, atol=1e-6):
+        raise ValueError(f"a line does not start where the path before it ends (joints differ by {offset})")
+    return [q + turns * 2 * np.pi for q in line]
 
 
 def _closing_half_width_m(world: SimWorld, body: int, hand: Pose) -> float:
