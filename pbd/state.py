@@ -75,6 +75,9 @@ class RunState:
     new look)."""
     iteration: int = 0
     """Inside a for-each: the 0-based iteration (a place ``pattern`` uses its slot)."""
+    places: int = 0
+    """Places that succeeded so far in this run: a for-each counts an iteration whose block made at
+    least one as an object moved."""
 
     @property
     def up(self) -> np.ndarray:

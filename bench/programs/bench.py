@@ -116,7 +116,7 @@ def trial(program, seed: int, registry, dry_only: bool = False) -> dict:
         real_s = time.perf_counter() - t0
         inside, fallen, total = in_tray(world)
     loop = next((s for s in real.steps if s["action"] == "for-each"), {})
-    done = loop.get("details", {}).get("done", 0)
+    done = loop.get("details", {}).get("moved", 0)  # objects its places put down (not iterations)
     failed = next((s for s in real.steps if s.get("status") == "failed"), None)
     dry_failed = next((s for s in dry.steps if s.get("status") == "failed"), None)
     return {

@@ -98,7 +98,7 @@ class ForEach:
 
     def run(self, step: ForEachStep) -> StepResult:
         rt, looping = self.rt, self.looping
-        done, skipped, retries = 0, [], 0
+        done, moved, skipped, retries = 0, 0, [], 0
         excluded: list[np.ndarray] = []
         iteration = 0
         left = 0
@@ -112,12 +112,14 @@ class ForEach:
                     break
                 segment = found[0]
                 looping.choose(segment, iteration)
+                places = rt.state.places
                 try:
                     self.run_block(step, iteration, segment, len(found))
                     done += 1
                 except RunStopped:
                     raise
                 except PbdError as exc:
+                    moved += rt.state.places > places  # put down before a later step failed
                     rt.robot.make_safe()
                     rt.state.held = None
                     if step.on_failure == "skip":
@@ -134,20 +136,25 @@ class ForEach:
                         detail = exc.detail if own else str(exc)
                         raise StepFailed(step.id, step.action, f"iteration {iteration + 1} (object #{segment.id}) "
                                                                f"failed: {detail}") from exc
+                else:
+                    moved += rt.state.places > places
                 iteration += 1
         finally:
             looping.leave()
-        noun = "object" if done == 1 else "objects"
-        verb = "moved" if _moves(step) else "done"
+        if _moves(step):  # objects a place of the block put down, not iterations that ran to their end
+            count, noun, verb = moved, "object", "moved"
+        else:
+            count, noun, verb = done, "iteration", "done"
+        noun += "" if count == 1 else "s"
         if left == 0:
             end = "none left matching"
         else:
             end = f"stopped at max {step.max} iteration{'s' if step.max != 1 else ''}; {left} still matching"
-        summary = f"{done} {noun} {verb}; {end}"
+        summary = f"{count} {noun} {verb}; {end}"
         if skipped:
             summary += f"; {len(skipped)} skipped: " + "; ".join(skipped)
-        return summary, {"iterations": iteration, "done": done, "skipped": len(skipped), "retries": retries,
-                         "left_matching": left, "max": step.max}
+        return summary, {"iterations": iteration, "done": done, "moved": moved, "skipped": len(skipped),
+                         "retries": retries, "left_matching": left, "max": step.max}
 
 
 def _moves(step: ForEachStep) -> bool:

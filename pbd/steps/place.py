@@ -133,6 +133,7 @@ class Placing:
         rt.state.held = None
         if not outcome.success:
             raise StepFailed(step.id, step.action, f"place failed at {outcome.stage}: {outcome.message}")
+        rt.state.places += 1
         pos = ", ".join(f"{v:.2f}" for v in target.object_position_m)
         again = f" after {regrasps} new grasp{'s' if regrasps > 1 else ''}" if regrasps else ""
         return (f"placed at ({pos}) m, {outcome.error_m * 100:.1f} cm from the target{again}",

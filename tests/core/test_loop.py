@@ -81,6 +81,16 @@ def test_a_failed_iteration_is_skipped_with_on_failure_skip():
     assert text.startswith("2 objects moved; none left matching; 1 skipped: #1"), text
 
 
+def test_the_summary_counts_objects_put_down_not_iterations():
+    # The first place fails and its step is skipped: that iteration runs to its end but moves nothing.
+    robot = SceneRobotDouble(BOXES, place_results=[False, True, True])
+    finished, events, record = run(clear(place_extra={"on-failure": "skip"}), robot)
+    assert finished.success, finished.reason
+    assert summary_of(events, "each") == "2 objects moved; none left matching", summary_of(events, "each")
+    loop = next(s for s in record.steps if s["id"] == "each")
+    assert (loop["details"]["iterations"], loop["details"]["done"], loop["details"]["moved"]) == (3, 3, 2)
+
+
 def test_a_failed_iteration_ends_the_run_by_default():
     robot = SceneRobotDouble(BOXES, grasp_results=[False])
     finished, _, record = run(clear(), robot)
