@@ -9,10 +9,10 @@ fingers), lift 0.12 m ('lift') and hold for a second ('hold'). It succeeds when 
 5 cm above where it rested and both fingers still touch it.
 
 A place: plan first (stage 'ik': no IK solution above the release pose, no straight descent that keeps
-the arm off the table and fixtures such as a tray's walls, or no upright carry), carry the held object
-to a hover pose above the release pose, descend slowly until the object touches something or the hand
-reaches the release pose ('lower'), open ('release'; a pad sunk into
-the object is let go of with finger collisions off, noted as ``data['unjammed']``), back off 0.1 m
+the arm off the table, fixtures such as a tray's walls and other objects, or no upright carry), carry
+the held object to a hover pose above the release pose, descend slowly until the object touches
+something or the hand reaches the release pose ('lower'), open ('release'; a pad sunk into the object
+is let go of with finger collisions off, noted as ``data['unjammed']``), back off 0.1 m
 along the approach ('retreat'), let things settle ('settle'); it succeeds when the object's bottom
 centre rests within ``target.tolerance_m`` horizontally of ``target.object_position_m``.
 
@@ -293,10 +293,9 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
         solutions = 0
         for q_above in kin.solutions(above.position_m, release.rotation, max_count=IK_SOLUTIONS_TRIED):
             solutions += 1
-            # checked against the table and fixtures only: putting an object down next to another
-            # (box-next-to-can) brings the fingers within millimetres of it, and the descent is slow and
-            # stops at the held object's first contact; but a wrist coming down on a tray's wall does not
-            # touch the held object, so the descent would stop short of the release pose ('lower')
+            # the descent stops at the held object's first contact only: a wrist coming down on a tray's
+            # wall, or a palm or finger on an object already in the tray, does not stop it, and the arm
+            # stops short of the release pose ('lower'), jams a finger ('release') or is flung
             lower = planner.line(q_above, release)
             if lower is None:
                 reasons.append("no straight descent to the release pose")
@@ -324,15 +323,16 @@ object may touch a fixture: it is coming down onto it (a tray's floor)."""
 
 
 def _descent_blocked(m: Manipulator, lower: list[np.ndarray], target: PlaceTarget) -> str:
-    """'' when the descent ``lower`` keeps the arm off the table and the fixtures (static bodies such
-    as a tray) and the held object off the fixtures until it reaches the support zone, else what would
-    touch what. Movable objects are not checked (see :func:`_plan_place`)."""
+    """'' when the descent ``lower`` keeps the arm (hand and fingers included) off the table and every
+    object, and the held object off the fixtures (static bodies such as a tray) until it reaches the
+    support zone, else what would touch what. The held object may come down on a movable object: the
+    descent stops at its first contact and lets go there."""
     scene = m.arm.planner.scene
     kinds = m.world.kinds
     movable = tuple(o.body for o in m.world.objects if not (o.body in kinds and kinds[o.body].static))
     floor_z = float(np.asarray(target.object_position_m)[2]) + SUPPORT_ZONE_M
     for q in lower[1:]:
-        hits = scene.contacts(q, 0.0, ignore=movable, first_only=True, with_held=False)
+        hits = scene.contacts(q, 0.0, first_only=True, with_held=False)
         if not hits and scene.held is not None:
             low = scene.held_lowest_z(q)
             if low is not None and low > floor_z:
