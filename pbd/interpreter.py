@@ -221,8 +221,9 @@ class Interpreter:
         its steps through :meth:`_step`."""
         describe = self.executor.looping.describe(segment)
         self.emit(IterationStarted(step.id, iteration, segment.id, matching, describe))
+        fixed = self.executor.runtime.state.pattern_references  # slots measured from an earlier match
         for inner in step.steps:
-            if isinstance(inner, ForEachStep) or inner.when is not None:
+            if isinstance(inner, ForEachStep) or inner.when is not None or inner.id in fixed:
                 continue
             for mark in _landmarks(inner):
                 try:

@@ -75,6 +75,10 @@ class RunState:
     new look)."""
     iteration: int = 0
     """Inside a for-each: the 0-based iteration (a place ``pattern`` uses its slot)."""
+    pattern_references: dict[str, Segment] = field(default_factory=dict)
+    """Inside a for-each: per place step with a ``pattern`` relative to a landmark, the segment the
+    landmark matched in the loop's first iteration that placed there. The slots stay where that
+    object was: the objects put into it (a tray) change its segment from one look to the next."""
     places: int = 0
     """Places that succeeded so far in this run: a for-each counts an iteration whose block made at
     least one as an object moved."""

@@ -21,7 +21,7 @@ from pydantic import BaseModel
 from pbd.errors import ProgramError
 from pbd.limits import limit_problems
 from pbd.plugin_types import KINDS, Workspace
-from pbd.program import MAX_NESTING, MAX_RETRIES, Condition, Landmark, PluginChoice, Program
+from pbd.program import MAX_NESTING, MAX_RETRIES, Condition, Landmark, ObjectFilter, PluginChoice, Program
 from pbd.source_map import Path, SourceMap
 
 INVALID: Any = type("Invalid", (), {"__repr__": lambda self: "<invalid>"})()
@@ -162,8 +162,13 @@ class _Checker:
             if not 1 <= n <= MAX_RETRIES:
                 self.report(here + ("on-failure",), f"'on-failure: retry N' needs N from 1 to {MAX_RETRIES}",
                             step=step, value=policy, choices=["stop", "skip"] + [f"retry {k}" for k in range(1, MAX_RETRIES + 1)])
+        if isinstance(getattr(step, "filter", None), ObjectFilter):
+            self.check_filter(here + ("filter",), step.filter, "filter", step)
         when = getattr(step, "when", None)
         if isinstance(when, Condition):
+            for key in ("present", "absent"):
+                if isinstance(getattr(when, key, None), ObjectFilter):
+                    self.check_filter(here + ("when", key), getattr(when, key), f"when.{key}", step)
             given = [k for k in ("present", "absent") if getattr(when, k, None) is not None]
             if len(given) != 1:
                 problem = ("'when' needs exactly one of 'present' and 'absent'" if not given else
@@ -175,6 +180,24 @@ class _Checker:
             what = "for-each" if action == "for-each" else ("'when'" if when is not None else "'on-failure'")
             self.report(("version",), f"{what} (step {getattr(step, 'id', '?')!r}) needs 'version: 2'; this file "
                                       "says version 1", value=1, choices=[2])
+
+    def check_filter(self, here: Path, f: ObjectFilter, label: str, step: Any) -> None:
+        """Ranges of an object filter that no object can satisfy: a region whose lowest x or y is above
+        its highest, a smallest size above the largest."""
+        region = f.region
+        for axis in ("x_m", "y_m"):
+            lo, hi = getattr(region, axis, (None, None)) if region is not None else (None, None)
+            if _finite(lo) and _finite(hi) and lo > hi:
+                self.report(here + ("region", axis),
+                            f"'{label}.region.{axis}' runs from {lo:g} down to {hi:g}: no object can match; the lowest "
+                            f"comes first ([{hi:g}, {lo:g}])", step=step, value=[lo, hi])
+        low, high = f.min_dimensions_m, f.max_dimensions_m
+        if low is not None and high is not None:
+            for i, (a, b) in enumerate(zip(low, high)):
+                if _finite(a) and _finite(b) and a > b:
+                    self.report(here + ("min_dimensions_m", i),
+                                f"'{label}.min_dimensions_m[{i}]' ({a:g}) is larger than 'max_dimensions_m[{i}]' "
+                                f"({b:g}): no object can match", step=step, value=a)
 
     def check_limits(self) -> None:
         for found in limit_problems(self.program):
@@ -315,3 +338,7 @@ def place_warnings(program: Program, workspace: Workspace, positions: SourceMap 
                 f"warning: the place target ({x:g}, {y:g}) m is {math.hypot(x, y):.2f} m from the robot, beyond "
                 f"the arm's reach (about {workspace.reach_m:g} m)"), step_id=step_id, value=list(target)))
     return found
+
+
+def _finite(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)

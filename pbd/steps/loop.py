@@ -59,6 +59,7 @@ class Looping:
         """The for-each is over: no current object any more."""
         state = self.rt.state
         state.current, state.current_landmark, state.iteration = None, None, 0
+        state.pattern_references.clear()
 
     def condition(self, step_id: str, when: Condition) -> tuple[bool, str]:
         """Whether ``when`` holds on the current segmentation, and the reason in words."""

@@ -42,7 +42,7 @@ def place_target(step: PlaceStep, held: Held, perception: Perception) -> PlaceTa
         z = table_z if table_z is not None else float(held.object_bottom_m[2])
         target = np.array([xy[0], xy[1], z + dz])
     else:
-        reference, _ = perception.match(step.id, step.relative_to)
+        reference = pattern_reference(step, perception)
         xy = reference.center_m[:2] + np.asarray(step.offset_m[:2])
         over = np.all(xy >= reference.min_m[:2]) and np.all(xy <= reference.max_m[:2])
         if not over:
@@ -54,6 +54,20 @@ def place_target(step: PlaceStep, held: Held, perception: Perception) -> PlaceTa
         target = target + slot_offset_m(step.pattern, state.iteration)
     pose = release_pose(target, held, step.yaw_rad)
     return pose if step.tolerance_m is None else replace(pose, tolerance_m=float(step.tolerance_m))
+
+
+def pattern_reference(step: PlaceStep, perception: Perception):
+    """The segment a landmark place target is measured from: matched in the current segmentation, but
+    for a ``pattern`` inside a for-each, the match of the loop's first place there, kept for the later
+    iterations (:attr:`pbd.state.RunState.pattern_references`)."""
+    state = perception.rt.state
+    fixed = step.pattern is not None and state.current is not None
+    if fixed and step.id in state.pattern_references:
+        return state.pattern_references[step.id]
+    reference, _ = perception.match(step.id, step.relative_to)
+    if fixed:
+        state.pattern_references[step.id] = reference
+    return reference
 
 
 def slot_offset_m(pattern: PlacePattern, iteration: int) -> np.ndarray:

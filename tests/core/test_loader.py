@@ -149,6 +149,12 @@ CASES = [
     Case("version-1-for-each", "for-each (step 'each') needs 'version: 2'", 1, 10, None, 1, (2,)),
     # A NaN in a filter (not finite) and a region outside the workspace box.
     Case("filter-not-finite", "'filter.region.x_m[1]' should be in [-2, 2]", 9, 27, "each", 9.0),
+    # A region whose lowest x is above its highest: no object could match; pointed at the range.
+    Case("region-reversed", "'filter.region.x_m' runs from 0.95 down to 0.45: no object can match", 11, 21, "each",
+         [0.95, 0.45]),
+    # A 'when' filter whose smallest size is larger than its largest.
+    Case("sizes-reversed", "'when.present.min_dimensions_m[1]' (0.3) is larger than 'max_dimensions_m[1]' (0.15)",
+         13, 34, "open", 0.3),
     # A block that ends with the object still in the hand.
     Case("for-each-ends-holding", "the for-each block ends holding the object of step 'pick'", 4, 5, "each"),
     # generate-grasps without an object outside a for-each.

@@ -11,7 +11,8 @@ from pbd.events import IterationStarted, RunStarted, StepFinished, StepRetried, 
 from pbd.interpreter import Interpreter
 from pbd.program import Program
 from pbd.run_record import RunRecord
-from tests.doubles import RobotDouble, SceneRobotDouble, registry_of_doubles
+from pbd.features import mean_lab
+from tests.doubles import BOX_SIZE, RED, RobotDouble, SceneRobotDouble, boxes_cloud, registry_of_doubles
 
 PLUGINS = {"segmenter": "seg-double", "sampler": "sampler-double", "ranker": "ranker-double"}
 PICK_AREA = {"region": {"x_m": [0.45, 0.95], "y_m": [0.1, 0.45]}}
@@ -89,6 +90,30 @@ def test_the_summary_counts_objects_put_down_not_iterations():
     assert summary_of(events, "each") == "2 objects moved; none left matching", summary_of(events, "each")
     loop = next(s for s in record.steps if s["id"] == "each")
     assert (loop["details"]["iterations"], loop["details"]["done"], loop["details"]["moved"]) == (3, 3, 2)
+
+
+class HidingMarkerDouble(SceneRobotDouble):
+    """The last box is a marker the place targets are measured from; after the first place it is no
+    longer seen (as the objects put into a tray change the tray's segment)."""
+
+    def look(self, target):
+        self.calls.append("look")
+        return boxes_cloud(self.centers if "place" not in self.executed else self.centers[:-1])
+
+
+def test_a_pattern_relative_to_a_landmark_keeps_the_first_match():
+    marker = (0.7, -0.3)
+    lab = [round(float(v), 1) for v in mean_lab(np.array([RED], dtype=np.uint8))]
+    landmark = {"dimensions_m": [float(BOX_SIZE[2]), float(BOX_SIZE[0]), float(BOX_SIZE[1])], "color_lab": lab,
+                "position_m": [marker[0], marker[1], 0.79]}
+    program = clear(place_extra={"relative_to": landmark, "position_m": None, "offset_m": [0.15, 0.0, 0.0]})
+    robot = HidingMarkerDouble(BOXES + [marker])
+    finished, events, _ = run(program, robot)
+    assert finished.success, finished.reason
+    targets = np.array([t.object_position_m[:2] for t in robot.place_targets])
+    slots = np.array([(0.85, -0.4), (0.85, -0.3), (0.85, -0.2)])  # the marker's centre + offset + slot
+    assert targets.shape == slots.shape and np.allclose(targets, slots, atol=0.005), (
+        f"expected the slots measured from the first match, got {targets.round(3).tolist()}")
 
 
 def test_a_failed_iteration_ends_the_run_by_default():
