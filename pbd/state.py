@@ -79,6 +79,10 @@ class RunState:
     """Inside a for-each: per place step with a ``pattern`` relative to a landmark, the segment the
     landmark matched in the loop's first iteration that placed there. The slots stay where that
     object was: the objects put into it (a tray) change its segment from one look to the next."""
+    slots: dict[str, int] = field(default_factory=dict)
+    """Inside a for-each: per place step with a ``pattern``, the slot this iteration's object goes to
+    when it is not the iteration's own (the select-grasp found no plan into that one, or the place
+    found no route there)."""
     places: int = 0
     """Places that succeeded so far in this run: a for-each counts an iteration whose block made at
     least one as an object moved."""

@@ -165,10 +165,11 @@ def plan_grasp(m: Manipulator, grasp: Grasp) -> GraspPlan | str:
     return "; ".join(dict.fromkeys(reasons)) or "no hand orientation to try"
 
 
-def plan_carry(m: Manipulator, grasp: Grasp, target: PlaceTarget) -> str:
+def plan_carry(m: Manipulator, grasp: Grasp, target: PlaceTarget, plan: GraspPlan | str | None = None) -> str:
     """'' when a grasp, lift, carry and place path exists for ``grasp`` to ``target`` (planned on the
-    kinematics copy, with the object's own shape in the hand; nothing moves), else why not."""
-    plan = plan_grasp(m, grasp)
+    kinematics copy, with the object's own shape in the hand; nothing moves), else why not. ``plan``:
+    :func:`plan_grasp`'s answer for ``grasp`` on the world as it is, when the caller has it already."""
+    plan = plan_grasp(m, grasp) if plan is None else plan
     if isinstance(plan, str):
         return plan
     if not plan.target:
@@ -295,7 +296,8 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
             solutions += 1
             # the descent stops at the held object's first contact only: a wrist coming down on a tray's
             # wall, or a palm or finger on an object already in the tray, does not stop it, and the arm
-            # stops short of the release pose ('lower'), jams a finger ('release') or is flung
+            # stops short of the release pose ('lower'), jams a finger ('release') or is flung; an
+            # object in the held one's way stops it early, and the object is let go of too high
             lower = planner.line(q_above, release)
             if lower is None:
                 reasons.append("no straight descent to the release pose")
@@ -319,24 +321,24 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
 
 SUPPORT_ZONE_M = 0.02
 """In the last this much of a descent (the held object's bottom this close above the target) the held
-object may touch a fixture: it is coming down onto it (a tray's floor)."""
+object may touch what it comes down on (a tray's floor, an object it is put next to or on)."""
 
 
 def _descent_blocked(m: Manipulator, lower: list[np.ndarray], target: PlaceTarget) -> str:
     """'' when the descent ``lower`` keeps the arm (hand and fingers included) off the table and every
-    object, and the held object off the fixtures (static bodies such as a tray) until it reaches the
-    support zone, else what would touch what. The held object may come down on a movable object: the
-    descent stops at its first contact and lets go there."""
+    object, and the held object off everything until it reaches the support zone, else what would
+    touch what. In the support zone the held object may touch what it comes down on or next to (the
+    descent stops at its first contact and lets go there); above it, an object in the way (one that
+    tipped over into the target's slot) would stop the descent early and the held object would be let
+    go of on top of it, to fall."""
     scene = m.arm.planner.scene
-    kinds = m.world.kinds
-    movable = tuple(o.body for o in m.world.objects if not (o.body in kinds and kinds[o.body].static))
     floor_z = float(np.asarray(target.object_position_m)[2]) + SUPPORT_ZONE_M
     for q in lower[1:]:
         hits = scene.contacts(q, 0.0, first_only=True, with_held=False)
         if not hits and scene.held is not None:
             low = scene.held_lowest_z(q)
             if low is not None and low > floor_z:
-                hits = [h for h in scene.contacts(q, 0.0, ignore=movable) if h[0] == "held object"][:1]
+                hits = [h for h in scene.contacts(q, 0.0) if h[0] == "held object"][:1]
         if hits:
             what, other = hits[0]
             return f"{'the held object' if what == 'held object' else 'the ' + what} against {other}"

@@ -12,6 +12,7 @@ from contextlib import contextmanager
 from typing import Iterator
 
 import numpy as np
+import pybullet as pb
 
 from pbd.cloud import PointCloud
 from pbd.errors import MotionError, RobotError, UnreachableError
@@ -19,7 +20,7 @@ from pbd.grasp import Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
 from sim import dry_run
 from sim.camera import DepthNoise, HeadCamera
-from sim.execution import Manipulator, execute_grasp, place, plan_carry
+from sim.execution import Manipulator, execute_grasp, place, plan_carry, plan_grasp
 from sim.fetch_model import ARM_JOINTS
 from sim.ground_truth import scene_summary
 from sim.kinematics import READY_Q, STOW_Q, Pose
@@ -39,6 +40,8 @@ class SimRobot:
         self.world = world
         self.camera = camera or HeadCamera(world, noise=noise)
         self.manipulator = Manipulator.attach(world)
+        self._grasp_plan: tuple[tuple, object] | None = None
+        """(grasp and world key, plan_grasp's answer) of the last plan_carry."""
         self.planning = False
         """True inside :meth:`planning_only`: grasps, places and arm moves are planned, not executed."""
 
@@ -149,8 +152,22 @@ class SimRobot:
 
     def plan_carry(self, grasp: Grasp, target: PlaceTarget) -> str:
         """'' when the grasp, its lift, a carry and the place at ``target`` can all be planned (nothing
-        moves), else why not (:func:`sim.execution.plan_carry`)."""
-        return plan_carry(self.manipulator, grasp, target)
+        moves), else why not (:func:`sim.execution.plan_carry`). The grasp's own plan is kept for the
+        next call with the same grasp on the same world (the slots of a place pattern are tried one
+        after another for one grasp)."""
+        m = self.manipulator
+        key = (np.asarray(grasp.position_m, dtype=float).tobytes(), np.asarray(grasp.rotation, dtype=float).tobytes(),
+               self._world_key())
+        if self._grasp_plan is None or self._grasp_plan[0] != key:
+            self._grasp_plan = (key, plan_grasp(m, grasp))
+        return plan_carry(m, grasp, target, self._grasp_plan[1])
+
+    def _world_key(self) -> bytes:
+        """Every object's pose and the robot's joints, as bytes: equal when nothing has moved."""
+        world = self.world
+        poses = [pb.getBasePositionAndOrientation(o.body, physicsClientId=world.client) for o in world.objects]
+        joints = world.joint_positions(ARM_JOINTS)
+        return np.array([v for p, q in poses for v in (*p, *q)] + list(joints), dtype=float).tobytes()
 
     def make_safe(self) -> None:
         """Open the gripper and stow the arm (along a clear route when there is one)."""

@@ -38,7 +38,7 @@ from pbd.segment import Segment
 from pbd.state import GraspSet, Held
 from pbd.steps.frame import demonstrated_to_grasp, held_object, put_back_pose
 from pbd.steps.perceive import Perception
-from pbd.steps.place import place_target
+from pbd.steps.place import place_target, slot_order
 from pbd.steps.runtime import Runtime, StepResult
 
 GraspChooser = Callable[[GraspSet], int | None]
@@ -142,10 +142,14 @@ class Grasping:
         if self._known_unplaceable(step.id, grasp, grasp_set):
             return "it could not be carried to its place earlier in this run"
         place = self.place_steps.get(step.id)
-        if place is not None:
-            held = held_object(grasp, grasp_set.segment, self.rt.state, step.id)
+        if place is None:
+            return ""
+        held = held_object(grasp, grasp_set.segment, self.rt.state, step.id)
+        state = self.rt.state
+        first = ""
+        for slot in slot_order(place, state):  # a pattern's slots in turn: one may hold a fallen object
             try:
-                target = place_target(place, held, self.perception)
+                target = place_target(place, held, self.perception, slot=slot)
             except StepFailed as exc:
                 if exc.step_id == place.id:  # the place's own target is wrong, whatever the grasp
                     raise
@@ -153,12 +157,18 @@ class Grasping:
             except PbdError as exc:
                 return str(exc)
             if not robot.is_reachable(target.hand_position_m, target.hand_rotation):
-                return "its place pose is unreachable"
-            if isinstance(robot, CarryPlanningRobot):
+                why = "its place pose is unreachable"
+            elif isinstance(robot, CarryPlanningRobot):
                 why_not = robot.plan_carry(grasp, target)
-                if why_not:
-                    return f"no motion plan for the grasp and its place ({why_not})"
-        return ""
+                why = f"no motion plan for the grasp and its place ({why_not})" if why_not else ""
+            else:
+                why = ""
+            if not why:
+                if slot is not None:
+                    state.slots[place.id] = slot
+                return ""
+            first = first or why
+        return first
 
     def _known_unplaceable(self, step_id: str, grasp: Grasp, grasp_set: GraspSet) -> bool:
         """Whether ``grasp`` is, relative to the object's centre, one that lifted the object but had no

@@ -54,12 +54,14 @@ class Looping:
         state.current = segment
         state.current_landmark = mark.model_copy(update={"threshold": CURRENT_THRESHOLD})
         state.iteration = iteration
+        state.slots.clear()
 
     def leave(self) -> None:
         """The for-each is over: no current object any more."""
         state = self.rt.state
         state.current, state.current_landmark, state.iteration = None, None, 0
         state.pattern_references.clear()
+        state.slots.clear()
 
     def condition(self, step_id: str, when: Condition) -> tuple[bool, str]:
         """Whether ``when`` holds on the current segmentation, and the reason in words."""

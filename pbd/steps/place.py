@@ -25,8 +25,9 @@ MAX_REGRASPS = 2
 """How many times a place with no route for the held grasp puts the object back and grasps it anew."""
 
 
-def place_target(step: PlaceStep, held: Held, perception: Perception) -> PlaceTarget:
-    """Where the object should rest for ``step``, and the hand pose that puts it there."""
+def place_target(step: PlaceStep, held: Held, perception: Perception, slot: int | None = None) -> PlaceTarget:
+    """Where the object should rest for ``step``, and the hand pose that puts it there; with a
+    ``pattern``, at ``slot`` (default: the one chosen for this iteration, else the iteration's own)."""
     state = perception.rt.state
     if step.relative_to == "robot":
         if step.position_m is None or len(step.position_m) != 3:
@@ -51,7 +52,9 @@ def place_target(step: PlaceStep, held: Held, perception: Perception) -> PlaceTa
         z = float(reference.max_m[2]) if over or table_z is None else table_z
         target = np.array([xy[0], xy[1], z + step.offset_m[2]])
     if step.pattern is not None:
-        target = target + slot_offset_m(step.pattern, state.iteration)
+        if slot is None:
+            slot = state.slots.get(step.id, state.iteration)
+        target = target + slot_offset_m(step.pattern, slot)
     pose = release_pose(target, held, step.yaw_rad)
     return pose if step.tolerance_m is None else replace(pose, tolerance_m=float(step.tolerance_m))
 
@@ -68,6 +71,17 @@ def pattern_reference(step: PlaceStep, perception: Perception):
     if fixed:
         state.pattern_references[step.id] = reference
     return reference
+
+
+def slot_order(step: PlaceStep, state) -> list[int | None]:
+    """The slots a place may use, in the order to try them: the iteration's own slot, then the
+    following ones (after the last, the first), each once; [None] without a pattern or outside a
+    for-each (the target as given)."""
+    if step.pattern is None or state.current is None:
+        return [None]
+    rows, columns = step.pattern.grid
+    n = rows * columns
+    return [(state.iteration + k) % n for k in range(n)]
 
 
 def slot_offset_m(pattern: PlacePattern, iteration: int) -> np.ndarray:
@@ -131,12 +145,7 @@ class Placing:
             if held is None:
                 raise StepFailed(step.id, step.action,
                                  "the hand holds nothing: a successful 'select-grasp' must come first")
-            target = place_target(step, held, self.perception)
-            if not rt.robot.is_reachable(target.hand_position_m, target.hand_rotation):
-                pos = ", ".join(f"{v:.2f}" for v in target.object_position_m)
-                raise StepFailed(step.id, step.action, f"the place target ({pos}) m is out of the arm's reach "
-                                                       "(no IK solution for the release pose)")
-            outcome = rt.robot.place(target)
+            outcome, target = self._place_in_a_slot(step, held)
             no_route = not outcome.success and outcome.no_plan
             if not (no_route and self.regrasping.can_regrasp(held) and regrasps < MAX_REGRASPS):
                 break
@@ -150,6 +159,39 @@ class Placing:
         rt.state.places += 1
         pos = ", ".join(f"{v:.2f}" for v in target.object_position_m)
         again = f" after {regrasps} new grasp{'s' if regrasps > 1 else ''}" if regrasps else ""
-        return (f"placed at ({pos}) m, {outcome.error_m * 100:.1f} cm from the target{again}",
+        order = slot_order(step, rt.state)
+        slot = rt.state.slots.get(step.id, order[0])
+        where = ""
+        if slot != order[0]:  # passed over here, or by the select-grasp's plans
+            where = f" in slot {slot + 1} (no route into slot {order[0] + 1}, its own)"
+        return (f"placed at ({pos}) m{where}, {outcome.error_m * 100:.1f} cm from the target{again}",
                 {"target_m": [float(v) for v in target.object_position_m], "error_m": outcome.error_m,
-                 "regrasps": regrasps})
+                 "regrasps": regrasps, "slot": slot})
+
+    def _place_in_a_slot(self, step: PlaceStep, held: Held):
+        """(outcome, target): the place at the slot chosen for this iteration; when
+        the robot finds no route there (stage 'ik', nothing moved), at the pattern's other slots in
+        turn (:func:`slot_order`), the first with a route becoming this iteration's slot. With no
+        route into any, the first slot's outcome."""
+        rt = self.rt
+        state = rt.state
+        order = slot_order(step, state)
+        chosen = state.slots.get(step.id)
+        if chosen is not None:
+            order = [chosen] + [k for k in order if k != chosen]
+        first = None
+        for k in order:
+            target = place_target(step, held, self.perception, slot=k)
+            if not rt.robot.is_reachable(target.hand_position_m, target.hand_rotation):
+                if first is None and k == order[-1]:
+                    pos = ", ".join(f"{v:.2f}" for v in target.object_position_m)
+                    raise StepFailed(step.id, step.action, f"the place target ({pos}) m is out of the arm's "
+                                                           "reach (no IK solution for the release pose)")
+                continue
+            outcome = rt.robot.place(target)
+            if outcome.success or not outcome.no_plan:
+                if k is not None:
+                    state.slots[step.id] = k
+                return outcome, target
+            first = first or (outcome, target)
+        return first

@@ -173,15 +173,41 @@ def test_a_dry_run_plans_everything_and_moves_nothing():
     assert summary_of(events, "each") == "plan: 3 objects moved; none left matching"
 
 
-def test_a_dry_run_says_which_step_would_fail_as_the_real_run_does():
-    # No plan reaches the third slot: the dry run and the real run both stop at its place.
-    def plannable(xy):
-        return xy[1] > -0.35 and xy[1] < -0.15 and not np.isclose(xy[1], -0.2)
+def occupied_slots_double(no_plan_y=(-0.2,)) -> SceneRobotDouble:
+    """A scene double whose places have no plan into a slot where a box already stands, nor at the
+    y of ``no_plan_y``."""
+    robot = SceneRobotDouble(BOXES)
 
-    dry, _, _ = run(clear(), SceneRobotDouble(BOXES, plannable=plannable), dry_run=True)
-    real, _, _ = run(clear(), SceneRobotDouble(BOXES, plannable=plannable))
+    def plannable(xy):
+        taken = any(np.linalg.norm(c - xy) < 0.02 for c in robot.centers)
+        return not taken and not any(np.isclose(xy[1], y) for y in no_plan_y)
+
+    robot.plannable = plannable
+    return robot
+
+
+def test_a_dry_run_says_which_step_would_fail_as_the_real_run_does():
+    # No plan reaches the third slot, and the first two are taken by then: the dry run and the real run
+    # both stop at the third place.
+    dry, _, _ = run(clear(), occupied_slots_double(), dry_run=True)
+    real, _, _ = run(clear(), occupied_slots_double())
     assert not dry.success and not real.success, "expected both to fail"
     assert "'put' (place) failed" in dry.reason and "'put' (place) failed" in real.reason, (dry.reason, real.reason)
+
+
+def test_a_place_with_no_route_into_its_slot_takes_the_next_free_one():
+    # Four slots at y -0.45, -0.35, -0.25, -0.15; the second has no plan: the second box goes to the
+    # third slot, and the third box, whose own slot is taken by then, to the fourth.
+    robot = occupied_slots_double(no_plan_y=(-0.35,))
+    program = clear(place_extra={"pattern": {"grid": [1, 4], "spacing_m": [0.05, 0.1]}})
+    finished, events, record = run(program, robot)
+    assert finished.success, finished.reason
+    slots = [s["details"]["slot"] for s in record.steps if s["id"] == "put"]
+    assert slots == [0, 2, 3], f"expected the first, third and fourth slots, got {slots}"
+    ys = sorted(round(float(c[1]), 3) for c in robot.centers)
+    assert ys == [-0.45, -0.25, -0.15], ys
+    puts = [e.summary for e in events if isinstance(e, StepFinished) and e.step_id == "put"]
+    assert "in slot 3 (no route into slot 2, its own)" in puts[1], puts
 
 
 def test_a_dry_run_needs_a_robot_that_can_plan_only():
