@@ -13,8 +13,10 @@ meet:
 
 - a planned grasp puts the arm at the end of its lift and the object as far up as the lift takes the
   hand (:func:`pretend_grasp`);
-- a planned place puts the object at rest on its target and the arm back in its stowed pose
-  (:func:`pretend_place`); a for-each that perceives again then sees the object in its place;
+- a planned place puts the object at rest on its target and the arm where a real place leaves it,
+  at the end of its retreat from the release pose (:func:`pretend_place`; a place with no retreat fails
+  at 'retreat' as a real one would); a for-each that perceives again then sees the object in its place
+  and plans the next grasp from there;
 - stowing the arm and making it safe set the stowed pose directly (and a held object back where it
   was taken from).
 
@@ -32,7 +34,7 @@ import pybullet as pb
 from pbd.geometry import matrix_from_quaternion, quaternion_from_matrix
 from pbd.grasp import Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
-from sim.execution import LIFT_M, Manipulator, _aabb, _object_near, _plan_place, plan_grasp
+from sim.execution import LIFT_M, Manipulator, _aabb, _object_near, _plan_place, _retreat_path, plan_grasp
 from sim.fetch_model import ARM_JOINTS
 from sim.kinematics import STOW_Q
 
@@ -97,8 +99,15 @@ def pretend_place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
     moved = np.asarray(position) + (rest - bottom)
     pb.resetBasePositionAndOrientation(body, moved.tolist(), orientation, physicsClientId=world.client)
     m.held = None
-    stow(m)
-    return PlaceOutcome(True, "done", "planned: carry, lower and release", 0.0, rest, {"planned": True})
+    # the arm where a real place leaves it: at the end of its retreat from the release pose (not
+    # stowed: the next iteration's grasp is planned from there, and the head sees past it from there)
+    world.set_joint_positions(dict(zip(ARM_JOINTS, plan[1][-1])))
+    back = _retreat_path(m, body)
+    if back is None:
+        return PlaceOutcome(False, "retreat", "planned: no path away from the released object",
+                            data={"planned": False})
+    world.set_joint_positions(dict(zip(ARM_JOINTS, back[1][-1])))
+    return PlaceOutcome(True, "done", "planned: carry, lower, release and retreat", 0.0, rest, {"planned": True})
 
 
 def stow(m: Manipulator) -> None:

@@ -105,15 +105,15 @@ def trial(program, seed: int, registry, dry_only: bool = False) -> dict:
         world = robot.world
         before = poses(world)
         dry = RunRecord(program.name, seed=seed, scene=program.scene, backend="sim")
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         Interpreter(program, robot, registry, observers=[dry], seed=seed).run(dry_run=True)
-        dry_s = time.perf_counter() - t0
+        dry_s, dry_cpu_s = time.perf_counter() - t0, time.process_time() - c0
         moved_m = largest_change(before, poses(world))
         real = RunRecord(program.name, seed=seed, scene=program.scene, backend="sim")
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         if not dry_only:
             Interpreter(program, robot, registry, observers=[real], seed=seed).run()
-        real_s = time.perf_counter() - t0
+        real_s, real_cpu_s = time.perf_counter() - t0, time.process_time() - c0
         inside, fallen, total = in_tray(world)
     loop = next((s for s in real.steps if s["action"] == "for-each"), {})
     done = loop.get("details", {}).get("moved", 0)  # objects its places put down (not iterations)
@@ -123,7 +123,10 @@ def trial(program, seed: int, registry, dry_only: bool = False) -> dict:
         "seed": seed, "objects": total, "in_tray": inside, "all_in_tray": inside == total, "off_table": fallen,
         "success": bool(real.success), "dry_verdict": bool(dry.success),
         "agree": bool(dry.success) == bool(real.success),
+        "agree_tray": bool(dry.success) == (inside == total),
         "dry_moved_m": moved_m, "dry_s": round(dry_s, 2), "run_s": round(real_s, 2),
+        "dry_cpu_s": round(dry_cpu_s, 2), "run_cpu_s": round(real_cpu_s, 2),
+        "cpu_s_per_object": round(real_cpu_s / done, 2) if done else float("nan"),
         "loop_s": loop.get("duration_s", 0.0), "objects_moved": done,
         "s_per_object": round(loop.get("duration_s", 0.0) / done, 2) if done else float("nan"),
         "iterations": loop.get("details", {}).get("iterations", 0),
@@ -190,9 +193,13 @@ def write_tables(rows: list[dict], args, show: bool = True) -> None:
         ["objects off the table", str(sum(r["off_table"] for r in rows))],
         ["for-each wall time per object moved, median / max (s)",
          f"{statistics.median(per_object):.1f} / {max(per_object):.1f}" if per_object else "-"],
-        ["dry-run verdict agrees with the real run", f"{sum(r['agree'] for r in rows)} of {n}"],
+        ["dry-run verdict agrees with the real run (the program's verdict)", f"{sum(r['agree'] for r in rows)} of {n}"],
+        ["dry-run verdict agrees with every object ending in the tray", f"{sum(r['agree_tray'] for r in rows)} of {n}"],
+        ["real run CPU time per object moved, median (s)",
+         f"{statistics.median(r['cpu_s_per_object'] for r in rows if r['objects_moved']):.1f}" if per_object else "-"],
         ["largest pose change caused by a dry run (m or quaternion)", f"{max(r['dry_moved_m'] for r in rows):.2g}"],
         ["dry run wall time, median (s)", f"{statistics.median(r['dry_s'] for r in rows):.1f}"],
+        ["dry run CPU time, median (s)", f"{statistics.median(r['dry_cpu_s'] for r in rows):.1f}"],
     ])
     lines += ["", "Per seed:", ""]
     lines += markdown_table(["seed", "objects", "in tray", "off table", "run", "dry verdict", "s / object", "failure"],
