@@ -103,6 +103,11 @@ class CollisionScene:
         for link in self._finger_links:
             pb.resetJointState(self.kinematics.body, link, float(opening_m), physicsClientId=self.client)
 
+    def finger_opening_m(self) -> float:
+        """Each finger's opening in the copy now (the mean of both), as :meth:`set_fingers` takes it."""
+        return float(np.mean([pb.getJointState(self.kinematics.body, link, physicsClientId=self.client)[0]
+                              for link in self._finger_links]))
+
     def attach(self, world_body: int | None, world_client: int, hand: Pose | None = None,
                builder: Callable[[int], int] | None = None, finger_m: float | None = None) -> None:
         """Carry a copy of ``world_body`` in the hand (``hand``: the gripper_link pose in the world now),

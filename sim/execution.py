@@ -326,8 +326,8 @@ object may touch what it comes down on (a tray's floor, an object it is put next
 
 def _descent_blocked(m: Manipulator, lower: list[np.ndarray], target: PlaceTarget) -> str:
     """'' when the descent ``lower`` keeps the arm (hand and fingers included) off the table and every
-    object, and the held object off everything until it reaches the support zone, else what would
-    touch what. In the support zone the held object may touch what it comes down on or next to (the
+    object, and the held object off everything until it reaches the support zone, and the fingers can
+    open at its end without meeting the table or a fixture, else what would touch what. In the support zone the held object may touch what it comes down on or next to (the
     descent stops at its first contact and lets go there); above it, an object in the way (one that
     tipped over into the target's slot) would stop the descent early and the held object would be let
     go of on top of it, to fall."""
@@ -342,6 +342,18 @@ def _descent_blocked(m: Manipulator, lower: list[np.ndarray], target: PlaceTarge
         if hits:
             what, other = hits[0]
             return f"{'the held object' if what == 'held object' else 'the ' + what} against {other}"
+    # the fingers open at the release pose: one opening into a tray's wall or the table stays shut, and
+    # the object cannot be let go of ('release'); a movable neighbour is only pushed aside
+    kinds = m.world.kinds
+    movable = tuple(o.body for o in m.world.objects if not (o.body in kinds and kinds[o.body].static))
+    holding = scene.finger_opening_m()
+    scene.set_fingers(FINGER_TRAVEL_M)
+    try:
+        hits = scene.contacts(lower[-1], 0.0, ignore=movable, first_only=True, with_held=False)
+    finally:
+        scene.set_fingers(holding)
+    if hits:
+        return f"the {hits[0][0]} opening at the release pose against {hits[0][1]}"
     return ""
 
 
