@@ -30,6 +30,7 @@ steps:
           dimensions_m: [0.063, 0.351, 0.266]
           color_lab: [44.4, -0.3, 3.5]
           position_m: [0.698, -0.318, 0.77]
+          threshold: 2.0                               # its far walls are sometimes seen apart, sometimes not
         offset_m: [-0.018, 0.018, -0.06]               # from its seen box (rim at the top) to its floor's middle
         tolerance_m: 0.12                              # anywhere in the tray will do
         pattern: {grid: [2, 3], spacing_m: [0.11, 0.09]}  # six slots, so objects do not land on each other
