@@ -8,9 +8,11 @@ was stopped by a collision), close with limited force ('close': something must b
 fingers), lift 0.12 m ('lift') and hold for a second ('hold'). It succeeds when the object is at least
 5 cm above where it rested and both fingers still touch it.
 
-A place: carry the held object to a hover pose above the release pose, descend slowly until the object
-touches something or the hand reaches the release pose ('lower'), open ('release'; a pad sunk into
-the object is let go of with finger collisions off, noted as ``data['unjammed']``), back off 0.1 m
+A place: plan first (stage 'ik': no IK solution above the release pose, no straight descent that keeps
+the arm off the table, fixtures such as a tray's walls and other objects, or no upright carry), carry
+the held object to a hover pose above the release pose, descend slowly until the object touches
+something or the hand reaches the release pose ('lower'), open ('release'; a pad sunk into the object
+is let go of with finger collisions off, noted as ``data['unjammed']``), back off 0.1 m
 along the approach ('retreat'), let things settle ('settle'); it succeeds when the object's bottom
 centre rests within ``target.tolerance_m`` horizontally of ``target.object_position_m``.
 
@@ -26,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as pb
 
-from pbd.geometry import rotation_y
+from pbd.geometry import rotation_y, rotation_z
 from pbd.grasp import FETCH_GRIPPER, Grasp
 from pbd.robot import GraspOutcome, GraspStage, PlaceOutcome, PlaceStage, PlaceTarget
 from sim.fetch_model import FINGER_TRAVEL_M, TORSO_JOINT
@@ -60,6 +62,8 @@ TILTS_DEG = (15.0, 30.0)
 IK_SOLUTIONS_TRIED = 3
 """Different arm configurations tried for a pre-grasp or release pose before giving up."""
 SETTLE_S = 0.5
+YAW_TURNS_DEG = (45.0, -45.0, 90.0, -90.0, 135.0, -135.0, 180.0)
+"""Turns about the vertical tried for a release pose whose yaw is free, after the pose as held."""
 _FLIP = np.diag([1.0, -1.0, -1.0])
 """Half a turn about the approach axis."""
 
@@ -157,16 +161,19 @@ def plan_grasp(m: Manipulator, grasp: Grasp) -> GraspPlan | str:
             if travel is None:
                 reasons.append("no collision-free path to the pre-grasp")
                 continue
+            approach = _continuing(approach, travel[-1])
+            lift = _continuing(lift, approach[-1])
             return GraspPlan(travel, approach, lift, pre, pose, target, tilt)
         if solutions == 0:
             reasons.append("the pre-grasp pose has no IK solution")
     return "; ".join(dict.fromkeys(reasons)) or "no hand orientation to try"
 
 
-def plan_carry(m: Manipulator, grasp: Grasp, target: PlaceTarget) -> str:
+def plan_carry(m: Manipulator, grasp: Grasp, target: PlaceTarget, plan: GraspPlan | str | None = None) -> str:
     """'' when a grasp, lift, carry and place path exists for ``grasp`` to ``target`` (planned on the
-    kinematics copy, with the object's own shape in the hand; nothing moves), else why not."""
-    plan = plan_grasp(m, grasp)
+    kinematics copy, with the object's own shape in the hand; nothing moves), else why not. ``plan``:
+    :func:`plan_grasp`'s answer for ``grasp`` on the world as it is, when the caller has it already."""
+    plan = plan_grasp(m, grasp) if plan is None else plan
     if isinstance(plan, str):
         return plan
     if not plan.target:
@@ -298,12 +305,17 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
             # the can, placed in the world; box-by-the-can seed 4, 40 mm, was pushed back with 500 N and
             # the arm was flung); the fingers may touch (putting an object down next to another brings a
             # finger within millimetres of it), and so may the object lowered (the descent is slow and
-            # stops at its first contact)
+            # stops at its first contact); what the held object would meet is checked next
+            # (_descent_blocked: an object in its way above the last 2 cm)
             lower = planner.line(q_above, release, margin_m=0.0, with_held=False, fingers_free=True,
                                  palm_depth_m=DESCENT_PALM_DEPTH_M)
             if lower is None:
                 reasons.append("no straight descent to the release pose on which the hand and arm miss the "
                                "table and the other objects")
+                continue
+            blocked = _descent_blocked(m, lower, target)
+            if blocked:
+                reasons.append(f"the descent to the release pose would bring {blocked}")
                 continue
             if planner.collides(q_above, 0.0):
                 reasons.append("the arm or the held object would touch something above the release pose")
@@ -312,10 +324,61 @@ def _plan_place(m: Manipulator, target: PlaceTarget, start_q: np.ndarray, in_han
             if carry is None:
                 reasons.append("no collision-free upright carry to above the release pose")
                 continue
-            return carry, lower, release
+            return carry, _continuing(lower, carry[-1]), release
         if solutions == 0:
             reasons.append(f"the hand pose above the release ({_format_m(above.position_m)}) has no IK solution")
     return "; ".join(dict.fromkeys(reasons)) or "no release pose to try"
+
+
+SUPPORT_ZONE_M = 0.02
+"""In the last this much of a descent (the held object's bottom this close above the target) the held
+object may touch what it comes down on (a tray's floor, an object it is put next to or on)."""
+
+
+def _descent_blocked(m: Manipulator, lower: list[np.ndarray], target: PlaceTarget) -> str:
+    """'' when the descent ``lower`` keeps the arm (hand and fingers included) off the table and every
+    object, and the held object off everything until it reaches the support zone, and the fingers can
+    open at its end without meeting the table or a fixture, else what would touch what. In the support zone the held object may touch what it comes down on or next to (the
+    descent stops at its first contact and lets go there); above it, an object in the way (one that
+    tipped over into the target's slot) would stop the descent early and the held object would be let
+    go of on top of it, to fall."""
+    scene = m.arm.planner.scene
+    floor_z = float(np.asarray(target.object_position_m)[2]) + SUPPORT_ZONE_M
+    for q in lower[1:]:
+        hits = scene.contacts(q, 0.0, first_only=True, with_held=False)
+        if not hits and scene.held is not None:
+            low = scene.held_lowest_z(q)
+            if low is not None and low > floor_z:
+                hits = [h for h in scene.contacts(q, 0.0) if h[0] == "held object"][:1]
+        if hits:
+            what, other = hits[0]
+            return f"{'the held object' if what == 'held object' else 'the ' + what} against {other}"
+    # the fingers open at the release pose: one opening into a tray's wall or the table stays shut, and
+    # the object cannot be let go of ('release'); a movable neighbour is only pushed aside
+    kinds = m.world.kinds
+    movable = tuple(o.body for o in m.world.objects if not (o.body in kinds and kinds[o.body].static))
+    holding = scene.finger_opening_m()
+    scene.set_fingers(FINGER_TRAVEL_M)
+    try:
+        hits = scene.contacts(lower[-1], 0.0, ignore=movable, first_only=True, with_held=False)
+    finally:
+        scene.set_fingers(holding)
+    if hits:
+        return f"the {hits[0][0]} opening at the release pose against {hits[0][1]}"
+    return ""
+
+
+def _continuing(line: list[np.ndarray], end_q: np.ndarray) -> list[np.ndarray]:
+    """Straight-line waypoints ``line`` moved by whole turns of the continuous joints so that they
+    start at ``end_q``, where the joint-space path before them ends. The planner heads for the nearest
+    equivalent of the goal it is given (:meth:`sim.planning.Planner.plan`), which may lie a turn away
+    from the IK solution the line was computed from; run as computed, the line would make the arm
+    spin that joint a full turn at the start of a descent (flinging the held object off the table)."""
+    offset = np.asarray(end_q, dtype=float) - line[0]
+    turns = np.round(offset / (2 * np.pi))
+    if not np.allclose(offset, turns * 2 * np.pi, atol=1e-6):
+        raise ValueError(f"a line does not start where the path before it ends (joints differ by {offset})")
+    return [q + turns * 2 * np.pi for q in line]
 
 
 def _closing_half_width_m(world: SimWorld, body: int, hand: Pose) -> float:
@@ -337,14 +400,19 @@ def _release_poses(target: PlaceTarget, in_hand: np.ndarray) -> list[Pose]:
     the object comes down the way the caller expects; and when the approach is near vertical, the same
     turned half a turn about it: the object then stays upright and lands on the same spot (the hand
     moves to keep it there). A turn about a tilted approach would put the object down upside down, so
-    it is not offered."""
+    it is not offered. When the target's yaw is free, then the same turned about the vertical through
+    the target spot by each of YAW_TURNS_DEG: the object lands upright on the spot, turned."""
     rotation = np.asarray(target.hand_rotation, dtype=float) @ in_hand
     hand = np.asarray(target.hand_position_m, dtype=float)
+    spot = np.asarray(target.object_position_m, dtype=float)
     poses = [Pose(hand, rotation)]
     if abs(rotation[2, 0]) > 0.97:
         turn = rotation @ _FLIP @ rotation.T
-        spot = np.asarray(target.object_position_m, dtype=float)
         poses.append(Pose(spot - turn @ (spot - hand), rotation @ _FLIP))
+    if target.yaw_free:
+        for degrees in YAW_TURNS_DEG:
+            turn = rotation_z(np.radians(degrees))
+            poses.append(Pose(spot + turn @ (hand - spot), turn @ rotation))
     return poses
 
 

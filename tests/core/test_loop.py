@@ -11,7 +11,8 @@ from pbd.events import IterationStarted, RunStarted, StepFinished, StepRetried, 
 from pbd.interpreter import Interpreter
 from pbd.program import Program
 from pbd.run_record import RunRecord
-from tests.doubles import RobotDouble, SceneRobotDouble, registry_of_doubles
+from pbd.features import mean_lab
+from tests.doubles import BOX_SIZE, RED, RobotDouble, SceneRobotDouble, boxes_cloud, registry_of_doubles
 
 PLUGINS = {"segmenter": "seg-double", "sampler": "sampler-double", "ranker": "ranker-double"}
 PICK_AREA = {"region": {"x_m": [0.45, 0.95], "y_m": [0.1, 0.45]}}
@@ -81,6 +82,40 @@ def test_a_failed_iteration_is_skipped_with_on_failure_skip():
     assert text.startswith("2 objects moved; none left matching; 1 skipped: #1"), text
 
 
+def test_the_summary_counts_objects_put_down_not_iterations():
+    # The first place fails and its step is skipped: that iteration runs to its end but moves nothing.
+    robot = SceneRobotDouble(BOXES, place_results=[False, True, True])
+    finished, events, record = run(clear(place_extra={"on-failure": "skip"}), robot)
+    assert finished.success, finished.reason
+    assert summary_of(events, "each") == "2 objects moved; none left matching", summary_of(events, "each")
+    loop = next(s for s in record.steps if s["id"] == "each")
+    assert (loop["details"]["iterations"], loop["details"]["done"], loop["details"]["moved"]) == (3, 3, 2)
+
+
+class HidingMarkerDouble(SceneRobotDouble):
+    """The last box is a marker the place targets are measured from; after the first place it is no
+    longer seen (as the objects put into a tray change the tray's segment)."""
+
+    def look(self, target):
+        self.calls.append("look")
+        return boxes_cloud(self.centers if "place" not in self.executed else self.centers[:-1])
+
+
+def test_a_pattern_relative_to_a_landmark_keeps_the_first_match():
+    marker = (0.7, -0.3)
+    lab = [round(float(v), 1) for v in mean_lab(np.array([RED], dtype=np.uint8))]
+    landmark = {"dimensions_m": [float(BOX_SIZE[2]), float(BOX_SIZE[0]), float(BOX_SIZE[1])], "color_lab": lab,
+                "position_m": [marker[0], marker[1], 0.79]}
+    program = clear(place_extra={"relative_to": landmark, "position_m": None, "offset_m": [0.15, 0.0, 0.0]})
+    robot = HidingMarkerDouble(BOXES + [marker])
+    finished, events, _ = run(program, robot)
+    assert finished.success, finished.reason
+    targets = np.array([t.object_position_m[:2] for t in robot.place_targets])
+    slots = np.array([(0.85, -0.4), (0.85, -0.3), (0.85, -0.2)])  # the marker's centre + offset + slot
+    assert targets.shape == slots.shape and np.allclose(targets, slots, atol=0.005), (
+        f"expected the slots measured from the first match, got {targets.round(3).tolist()}")
+
+
 def test_a_failed_iteration_ends_the_run_by_default():
     robot = SceneRobotDouble(BOXES, grasp_results=[False])
     finished, _, record = run(clear(), robot)
@@ -138,15 +173,41 @@ def test_a_dry_run_plans_everything_and_moves_nothing():
     assert summary_of(events, "each") == "plan: 3 objects moved; none left matching"
 
 
-def test_a_dry_run_says_which_step_would_fail_as_the_real_run_does():
-    # No plan reaches the third slot: the dry run and the real run both stop at its place.
-    def plannable(xy):
-        return xy[1] > -0.35 and xy[1] < -0.15 and not np.isclose(xy[1], -0.2)
+def occupied_slots_double(no_plan_y=(-0.2,)) -> SceneRobotDouble:
+    """A scene double whose places have no plan into a slot where a box already stands, nor at the
+    y of ``no_plan_y``."""
+    robot = SceneRobotDouble(BOXES)
 
-    dry, _, _ = run(clear(), SceneRobotDouble(BOXES, plannable=plannable), dry_run=True)
-    real, _, _ = run(clear(), SceneRobotDouble(BOXES, plannable=plannable))
+    def plannable(xy):
+        taken = any(np.linalg.norm(c - xy) < 0.02 for c in robot.centers)
+        return not taken and not any(np.isclose(xy[1], y) for y in no_plan_y)
+
+    robot.plannable = plannable
+    return robot
+
+
+def test_a_dry_run_says_which_step_would_fail_as_the_real_run_does():
+    # No plan reaches the third slot, and the first two are taken by then: the dry run and the real run
+    # both stop at the third place.
+    dry, _, _ = run(clear(), occupied_slots_double(), dry_run=True)
+    real, _, _ = run(clear(), occupied_slots_double())
     assert not dry.success and not real.success, "expected both to fail"
     assert "'put' (place) failed" in dry.reason and "'put' (place) failed" in real.reason, (dry.reason, real.reason)
+
+
+def test_a_place_with_no_route_into_its_slot_takes_the_next_free_one():
+    # Four slots at y -0.45, -0.35, -0.25, -0.15; the second has no plan: the second box goes to the
+    # third slot, and the third box, whose own slot is taken by then, to the fourth.
+    robot = occupied_slots_double(no_plan_y=(-0.35,))
+    program = clear(place_extra={"pattern": {"grid": [1, 4], "spacing_m": [0.05, 0.1]}})
+    finished, events, record = run(program, robot)
+    assert finished.success, finished.reason
+    slots = [s["details"]["slot"] for s in record.steps if s["id"] == "put"]
+    assert slots == [0, 2, 3], f"expected the first, third and fourth slots, got {slots}"
+    ys = sorted(round(float(c[1]), 3) for c in robot.centers)
+    assert ys == [-0.45, -0.25, -0.15], ys
+    puts = [e.summary for e in events if isinstance(e, StepFinished) and e.step_id == "put"]
+    assert "in slot 3 (no route into slot 2, its own)" in puts[1], puts
 
 
 def test_a_dry_run_needs_a_robot_that_can_plan_only():
