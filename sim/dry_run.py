@@ -34,7 +34,7 @@ import pybullet as pb
 from pbd.geometry import matrix_from_quaternion, quaternion_from_matrix
 from pbd.grasp import Grasp
 from pbd.robot import GraspOutcome, PlaceOutcome, PlaceTarget
-from sim.execution import LIFT_M, Manipulator, _aabb, _object_near, _plan_place, _retreat_path, plan_grasp
+from sim.execution import LIFT_M, Manipulator, _aabb, _object_near, _plan_place, plan_grasp, retreat_path
 from sim.fetch_model import ARM_JOINTS
 from sim.kinematics import STOW_Q
 
@@ -102,7 +102,7 @@ def pretend_place(m: Manipulator, target: PlaceTarget) -> PlaceOutcome:
     # the arm where a real place leaves it: at the end of its retreat from the release pose (not
     # stowed: the next iteration's grasp is planned from there, and the head sees past it from there)
     world.set_joint_positions(dict(zip(ARM_JOINTS, plan[1][-1])))
-    back = _retreat_path(m, body)
+    back = retreat_path(m, body)
     if back is None:
         return PlaceOutcome(False, "retreat", "planned: no path away from the released object",
                             data={"planned": False})
