@@ -77,7 +77,9 @@ def test_a_yaw_free_target_turns_the_hand_and_lands_in_the_tray(fresh):
     target = side_grasp_and_slot(world, m, yaw_free=True, height_m=0.10, slot=TURN_SLOT)
     m.arm.planner.update(held=m.held, hand=m.arm.hand_pose())
     as_held = _plan_place(m, replace(target, yaw_free=False), m.arm.q(), m.in_hand)
-    assert isinstance(as_held, str) and "against tray" in as_held, f"the hand as held is refused: {as_held}"
+    # refused by the descent's line (the arm check) or by what the held object would meet, whichever first
+    assert isinstance(as_held, str) and ("against tray" in as_held or "miss the table and the other objects" in as_held), \
+        f"the hand as held is refused: {as_held}"
     outcome = place(m, target)
     assert outcome.success, f"expected a place, got stage {outcome.stage}: {outcome.message}"
     lo, hi = p.getAABB(world.object("tray").body, -1, physicsClientId=world.client)
