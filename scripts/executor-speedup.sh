@@ -8,6 +8,7 @@
 #   bash scripts/executor-speedup.sh [OUT] [cluster]
 # OUT: the output folder (default: a temporary one). "cluster": start a 2-CPU Ray head first (ray start
 # --head, on 127.0.0.1) and run with --ray-address 127.0.0.1:6379, as on a cluster that is already up; stopped at the end.
+# SPEEDUP_ARGS: the workload (default "--quick"), e.g. SPEEDUP_ARGS="--objects quick --poses 8" for a longer one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-$(mktemp -d)}
@@ -31,7 +32,8 @@ for spec in "ray 1" "ray 2" "local 2" "local 1"; do
   [ "$1" = ray ] && extra=("${address[@]}")
   load=$(cut -d' ' -f1-3 /proc/loadavg)
   start=$(date +%s.%N)
-  "$py" -m pbd.cli bench grasp --quick --executor "$1" "${extra[@]}" --jobs "$2" --out "$dir" > "$dir.log" 2>&1
+  # shellcheck disable=SC2086  # SPEEDUP_ARGS is a list of options
+  "$py" -m pbd.cli bench grasp ${SPEEDUP_ARGS:---quick} --executor "$1" "${extra[@]}" --jobs "$2" --out "$dir" > "$dir.log" 2>&1
   end=$(date +%s.%N)
   echo "$1 $2 $(echo "$end - $start" | bc) $load" >> "$out/walls.txt"
 done
