@@ -200,6 +200,7 @@ def execute_grasp(m: Manipulator, grasp: Grasp) -> GraspOutcome:
         data = {"wall_s": time.perf_counter() - started, "sim_steps": arm.steps_run - steps0, "tilt_deg": tilt}
         return GraspOutcome(success, stage, message, lift_m, m.object_name(body), data)
 
+    gripper.restore_collisions(clear_only=True)  # an earlier failed release may have left some off
     plan = plan_grasp(m, grasp)
     if isinstance(plan, str):
         return outcome(False, "ik", plan)

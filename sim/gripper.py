@@ -95,12 +95,29 @@ class Gripper:
         self._ignoring.append(body)
         return self.open(steps)
 
-    def restore_collisions(self) -> None:
-        """Undo :meth:`let_go`."""
+    def restore_collisions(self, clear_only: bool = False) -> None:
+        """Undo :meth:`let_go`. With ``clear_only``, only for the bodies no finger is in now: switching
+        collisions back on while a finger is inside an object makes the solver throw them apart, so those
+        stay off until a later call finds the hand away (:meth:`sim.robot.SimRobot.make_safe` after its
+        stow, :func:`sim.execution.execute_grasp` before a new grasp)."""
+        kept = []
         for body in self._ignoring:
+            if clear_only and self._inside(body):
+                kept.append(body)
+                continue
             for link in self.links:
                 pb.setCollisionFilterPair(self.world.robot, body, link, -1, 1, physicsClientId=self.world.client)
-        self._ignoring = []
+        self._ignoring = kept
+
+    @property
+    def ignoring(self) -> tuple[int, ...]:
+        """The bodies the fingers pass through since :meth:`let_go` (none once collisions are restored)."""
+        return tuple(self._ignoring)
+
+    def _inside(self, body: int) -> bool:
+        """Whether a finger touches or overlaps ``body`` (pybullet's closest points ignore the filter)."""
+        return any(pb.getClosestPoints(self.world.robot, body, 0.001, linkIndexA=link, physicsClientId=self.world.client)
+                   for link in self.links)
 
     def _grip(self, on: bool) -> None:
         """The pads' friction for holding (anchored, as the world set it) or none at all for letting go."""

@@ -183,7 +183,9 @@ class SimRobot:
             return ""
         m.gripper.open(steps=int(0.5 / self.world.time_step_s))
         m.held = None
-        return self.stow()
+        left = self.stow()
+        m.gripper.restore_collisions(clear_only=True)  # a failed release let the fingers pass through its object
+        return left
 
     def stow(self) -> str:
         """Bring the arm to its tucked pose along a collision-free path; '' when it got there, else why

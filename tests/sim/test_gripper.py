@@ -82,3 +82,21 @@ def test_let_go_opens_without_touching_the_object_then_restores_collisions(rig):
         gripper.restore_collisions()
         gripper.open()
         assert gripper.close() == pytest.approx(0.05, abs=0.005), "afterwards they close on it again"
+
+
+def test_collisions_let_go_of_come_back_only_once_the_fingers_are_out_of_the_object():
+    with SimWorld() as world, Kinematics(TORSO_HEIGHT_M) as kin:
+        world.add_table()
+        box = world.add_object("box", "box", (0.65, 0.0))
+        world.settle(0.3)
+        down = np.column_stack([[0, 0, -1.0], [0, 1.0, 0], [1.0, 0, 0]])
+        world.set_joint_positions(dict(zip(ARM_JOINTS, kin.solve((0.65, 0.0, 0.825), down))))  # fingertips in the box
+        gripper = Gripper(world)
+        gripper.set_open_kinematic(0.02)
+        gripper.let_go(box, steps=5)
+        assert gripper.ignoring == (box,)
+        gripper.restore_collisions(clear_only=True)
+        assert gripper.ignoring == (box,), "a finger is still in the box: its collisions stay off"
+        world.set_joint_positions(dict(zip(ARM_JOINTS, kin.solve((0.65, 0.0, 1.05), down))))  # 20 cm up
+        gripper.restore_collisions(clear_only=True)
+        assert gripper.ignoring == (), "the hand is away: the fingers collide with the box again"
