@@ -130,8 +130,8 @@ def trial(program, seed: int, registry, dry_only: bool = False) -> dict:
         "loop_s": loop.get("duration_s", 0.0), "objects_moved": done,
         "s_per_object": round(loop.get("duration_s", 0.0) / done, 2) if done else float("nan"),
         "iterations": loop.get("details", {}).get("iterations", 0),
-        "failure": "" if failed is None else f"{failed['id']}: {failed.get('error', '')}"[:300],
-        "dry_failure": "" if dry_failed is None else f"{dry_failed['id']}: {dry_failed.get('error', '')}"[:300],
+        "failure": "" if failed is None else f"{failed['id']}: {failed.get('error', '')}"[:1000],
+        "dry_failure": "" if dry_failed is None else f"{dry_failed['id']}: {dry_failed.get('error', '')}"[:1000],
     }
 
 
