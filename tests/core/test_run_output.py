@@ -74,11 +74,12 @@ def test_a_second_ctrl_c_waits_for_the_safety_routine():
 
 
 def test_a_cleared_deferred_signal_is_dropped():
+    before = signal.getsignal(signal.SIGINT)  # default_int_handler, or SIG_IGN in a background job
     with interrupts_deferred() as arrived:
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(0.05)
         arrived.clear()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before, "expected the handler of before restored"
 
 
 def test_record_folder_names_sort_by_time(tmp_path):
