@@ -9,8 +9,8 @@ import pytest
 
 from pbd.grasp import Grasp
 from pbd.robot import PlaceTarget
-from sim.execution import MIN_LIFT_M, Manipulator, execute_grasp, place
-from sim.world import SimWorld
+from sim.execution import MIN_LIFT_M, execute_grasp, place
+from tests.sim.rigs import manipulator_on, restored
 
 pytestmark = pytest.mark.sim
 
@@ -28,23 +28,14 @@ def frame(approach, closing) -> np.ndarray:
 def rig():
     """A table with a 5 x 5 x 12 cm box (turned 20 degrees) and a 6.6 cm can; each test starts from the
     same state."""
-    with SimWorld() as world:
-        world.add_table()
-        world.add_object("box", "box", (0.65, 0.12), yaw_rad=np.radians(20))
-        world.add_object("can", "can", (0.72, -0.12))
-        world.settle(0.3)
-        m = Manipulator.attach(world)
-        yield world, m
-        m.close()
+    with manipulator_on([("box", "box", (0.65, 0.12), np.radians(20)), ("can", "can", (0.72, -0.12))]) as rig:
+        yield rig
 
 
 @pytest.fixture
 def fresh(rig):
-    world, m = rig
-    with world.saved_state():
-        m.held = None
-        yield world, m
-    m.held = None
+    with restored(*rig) as state:
+        yield state
 
 
 def centre(world, name) -> np.ndarray:

@@ -12,8 +12,8 @@ import pytest
 
 from pbd.grasp import Grasp
 from pbd.robot import PlaceTarget
-from sim.execution import Manipulator, _continuing, _plan_place, execute_grasp, place
-from sim.world import SimWorld
+from sim.execution import _continuing, _plan_place, execute_grasp, place
+from tests.sim.rigs import manipulator_on, restored
 from tests.sim.test_execution import TABLE_Z, centre, frame
 
 pytestmark = pytest.mark.sim
@@ -25,23 +25,14 @@ SLOT = np.array([0.625, -0.39, TABLE_Z + 0.01])
 @pytest.fixture(scope="module")
 def rig():
     """A table with a can and a 30 x 30 cm tray; each test starts from the same state."""
-    with SimWorld() as world:
-        world.add_table()
-        world.add_object("can", "can", (0.60, 0.30))
-        world.add_object("tray", "tray", (0.68, -0.30))
-        world.settle(0.3)
-        m = Manipulator.attach(world)
-        yield world, m
-        m.close()
+    with manipulator_on([("can", "can", (0.60, 0.30)), ("tray", "tray", (0.68, -0.30))]) as rig:
+        yield rig
 
 
 @pytest.fixture
 def fresh(rig):
-    world, m = rig
-    with world.saved_state():
-        m.held = None
-        yield world, m
-    m.held = None
+    with restored(*rig) as state:
+        yield state
 
 
 def side_grasp_and_slot(world, m, yaw_free: bool, height_m: float = 0.08, slot=SLOT) -> PlaceTarget:
