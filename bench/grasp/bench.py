@@ -45,6 +45,7 @@ from bench.grasp.trial import (
 from bench.executor import ExecutorSpec, RowWriter, Worker, make_executor
 from bench.executor import read_rows as _read_rows
 from bench.report import check_settings
+from pbd.atomic import atomic_write_bytes
 from pbd.errors import BenchError
 from pbd.geometry import rotation_angle_rad
 from pbd.plugin_types import SelectionLearner, SelectionRecord
@@ -137,19 +138,17 @@ def _worker_init(settings: RigSettings, rankers: tuple[str, ...], learners: tupl
     return {"rig": rig, "rankers": bound, "workspace": workspace, "installed": {}}
 
 
-def _install_models(state: dict, models: dict[str, bytes]) -> None:
-    """Write each learner's model file into the worker's workspace when it differs from the one there
-    (a new inode, so the ranker's model cache reloads it)."""
+def _install_models(state: dict, models: dict[str, bytes], ids: dict[str, str]) -> None:
+    """Write each learner's model file into the worker's workspace when its id (``ids``, the driver's
+    hash of the file) differs from the one there; written atomically (a new inode, so the ranker's model
+    cache reloads it)."""
     for name, data in models.items():
-        digest = hashlib.sha256(data).hexdigest()
-        if state["installed"].get(name) == digest:
+        if state["installed"].get(name) == ids.get(name):
             continue
         path = Path(state["rankers"][name].model_path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(path.name + ".partial")
-        partial.write_bytes(data)
-        partial.replace(path)
-        state["installed"][name] = digest
+        atomic_write_bytes(path, data)
+        state["installed"][name] = ids.get(name)
 
 
 def _worker_close(state: dict) -> None:
@@ -160,7 +159,7 @@ def _worker_close(state: dict) -> None:
 def _trial(state: dict, task: dict) -> dict:
     """Run one (object, pose) trial for every ranker; rows in ranker order."""
     rig: TrialRig = state["rig"]
-    _install_models(state, task["model_bytes"])
+    _install_models(state, task["model_bytes"], task["models"])
     pose, name, seed = task["pose"], task["object"], task["seed"]
     drawn = rig.place(name, pose, seed=seed)
     look = rig.look(seed)

@@ -15,7 +15,8 @@ the same looks; their figures do not depend on k.
 Phases: (1) the looks (:mod:`bench.learn.looks`, simulated, in ``jobs`` worker processes, each look
 kept in ``OUT/looks/``); (2) one curve trial per (user, ranker) (:func:`curve_trial`, a module-level
 function of the settings, the trial key and the seed, on the executor; each worker receives the looks
-once, in its setup, so no worker reads ``OUT``), returning rows that this process alone appends to ``OUT/learning.csv``. A rerun with the same ``OUT``
+once, in its setup, so no worker reads ``OUT``), returning rows that this process alone appends to
+``OUT/learning.csv``. A rerun with the same ``OUT``
 reuses every look and skips every (user, ranker) already in the CSV; other settings are refused.
 """
 
